@@ -1,0 +1,67 @@
+//! Artificial potential fields with analytic gradients and Hessians (thesis chapters 3 and 4).
+//!
+//! | type | equation |
+//! |---|---|
+//! | [`PowerAttraction`] | (3.2) ½ ξ ‖q − q_tar‖^m |
+//! | [`CompositeAttraction`] | (3.4) quadratic within s, linear beyond |
+//! | [`Firas`] | (3.6) ½ η (1/ρ − 1/ρ₀)² |
+//! | [`GeCui`] | (3.14) ½ η (1/ρ − 1/ρ₀)² ρ_RT^n |
+//! | [`NavigationFunction`] | (4.17) γ / (γ^κ + β)^(1/κ) |
+//! | [`Field`] | (3.1) the sum of [`Term`]s |
+//! | [`Drive`] | the command u: (7.20) raw gradient, unit descent direction, App. A.2 search |
+//!
+//! Every term is built by a validating constructor returning [`FieldError`]; deserialization
+//! goes through the same constructors. Evaluation never allocates and never panics. Inside an
+//! obstacle of (3.6)/(3.14) the value is `+∞` and the derivatives are NaN; outside the free space
+//! of (4.17) φ = 1 with zero derivatives. Collisions are detected with [`Field::clearance`].
+
+mod attraction;
+mod composite;
+mod drive;
+mod error;
+mod firas;
+mod ge_cui;
+mod navigation;
+mod radial;
+mod shape;
+mod term;
+mod total;
+
+pub use attraction::PowerAttraction;
+pub use composite::CompositeAttraction;
+pub use drive::{Drive, MIN_SEARCH_ANGLES};
+pub use error::FieldError;
+pub use firas::Firas;
+pub use ge_cui::GeCui;
+pub use navigation::NavigationFunction;
+pub use shape::Shape;
+pub use term::Term;
+pub use total::Field;
+
+use crate::{Mat2, Vec2};
+
+/// A scalar potential U(q) on the plane with its gradient ∇U and Hessian ∇²U, the building
+/// block of the total potential (3.1). Implementations never allocate and never panic.
+pub trait Potential {
+    /// U(q).
+    fn value(&self, q: Vec2) -> f64;
+    /// ∇U(q).
+    fn gradient(&self, q: Vec2) -> Vec2;
+    /// ∇²U(q) (symmetric).
+    fn hessian(&self, q: Vec2) -> Mat2;
+}
+
+impl<P: Potential + ?Sized> Potential for &P {
+    /// U(q) of the referenced potential.
+    fn value(&self, q: Vec2) -> f64 {
+        (**self).value(q)
+    }
+    /// ∇U(q) of the referenced potential.
+    fn gradient(&self, q: Vec2) -> Vec2 {
+        (**self).gradient(q)
+    }
+    /// ∇²U(q) of the referenced potential.
+    fn hessian(&self, q: Vec2) -> Mat2 {
+        (**self).hessian(q)
+    }
+}

@@ -1,0 +1,7 @@
+//! Formation constraints: which robots keep which distances, and when.
+
+mod constraints;
+mod schedule;
+
+pub use constraints::{Edge, EdgeEval, Formation, FormationError};
+pub use schedule::{LengthState, Schedule, ScheduleError};

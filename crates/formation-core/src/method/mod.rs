@@ -1,0 +1,224 @@
+//! Constrained-dynamics methods behind one trait, each with its split (per-robot / coordinator)
+//! form.
+//!
+//! State layout. Every method stores the state as one contiguous slice per robot, so that a
+//! robot's process can own exactly its slice:
+//! - free groups ([`Unconstrained`]): each robot's model state (`[x, y]`, `[x, y, ẋ, ẏ]` or
+//!   `[x, y, φ]`);
+//! - Methods I and II: `[x, y, ẋ, ẏ]` per robot;
+//! - Method III: `[x, y, w_x, w_y]` per robot, where `w_x` (`w_y`) is the independent velocity of
+//!   the robot's x (y) coordinate if that coordinate is independent, and unused (held at 0)
+//!   otherwise. The independent velocities `w` of the thesis are exactly the used slots.
+//!
+//! Split form. One stage of a run is one exchange:
+//! 1. every robot computes its [`Uplink`] from its own slice (it evaluates its own potential
+//!    gradient) and publishes it;
+//! 2. the coordinator (Methods I and III) turns all uplinks into one [`Downlink`] per robot;
+//! 3. every robot computes the derivative of its own slice from its slice, the uplinks it
+//!    received (Method II: its constraint neighbours' only) and its downlink.
+//!
+//! Both messages have a fixed size per robot whatever the team size. [`Composed`] runs the three
+//! steps in one process and is what `formation run` integrates; the centralized
+//! [`Method::rhs`] of each method is the thesis's matrix form and is tested against it.
+
+mod composed;
+mod error;
+mod lagrange;
+mod penalty;
+mod projection;
+mod unconstrained;
+
+pub use composed::Composed;
+pub use error::MethodError;
+pub use lagrange::{Lagrange, LagrangeParams};
+pub use penalty::{Penalty, PenaltyParams};
+pub use projection::{Projection, ProjectionParams};
+pub use unconstrained::Unconstrained;
+
+use serde::{Deserialize, Serialize};
+
+use crate::problem::Problem;
+use crate::time::Instant;
+use crate::Vec2;
+
+/// Which method.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MethodKind {
+    /// No formation: every robot follows the field on its own (5.14)–(5.16).
+    Free,
+    /// Method I: Lagrange-multiplier elimination with second-order Baumgarte.
+    Lagrange,
+    /// Method II: penalty springs and dampers.
+    Penalty,
+    /// Method III: constraint-manifold projection with first-order Baumgarte.
+    Projection,
+}
+
+impl MethodKind {
+    /// Lower-case name, as on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            MethodKind::Free => "free",
+            MethodKind::Lagrange => "lagrange",
+            MethodKind::Penalty => "penalty",
+            MethodKind::Projection => "projection",
+        }
+    }
+}
+
+/// Initial condition of one robot.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct RobotInit {
+    /// Position.
+    pub position: Vec2,
+    /// Velocity (ignored by kinematic models).
+    pub velocity: Vec2,
+    /// Heading φ (unicycles only).
+    pub heading: f64,
+}
+
+/// Where a robot is and how it moves at some instant.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RobotKinematics {
+    /// Position.
+    pub position: Vec2,
+    /// Velocity `q̇`.
+    pub velocity: Vec2,
+    /// Heading (unicycles), else `None`.
+    pub heading: Option<f64>,
+}
+
+/// A robot's message of one stage: `q` and two method-defined pairs.
+///
+/// - Method I: `a = v`, `b = f = u − k v` (the applied force);
+/// - Method II: `a = v` (`b` unused);
+/// - Method III: `a` = the robot's independent-velocity slots, `b = u`;
+/// - free groups: `q` only.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[repr(C)]
+pub struct Uplink {
+    /// Position.
+    pub q: [f64; 2],
+    /// First method-defined pair.
+    pub a: [f64; 2],
+    /// Second method-defined pair.
+    pub b: [f64; 2],
+}
+
+/// The coordinator's answer to one robot for one stage.
+///
+/// - Method I: `a = Jᵢᵀ λ`, the constraint force on the robot (`b` unused);
+/// - Method III: `a = q̇ᵢ`, `b` = derivatives of the robot's independent-velocity slots;
+/// - Method II and free groups: unused.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[repr(C)]
+pub struct Downlink {
+    /// First pair.
+    pub a: [f64; 2],
+    /// Second pair.
+    pub b: [f64; 2],
+}
+
+/// A method: the right-hand side of the group's ODE.
+pub trait Method {
+    /// Which method this is.
+    fn kind(&self) -> MethodKind;
+    /// Length of the state vector.
+    fn state_len(&self) -> usize;
+    /// Range of robot `robot`'s slice in the state vector.
+    fn slice(&self, robot: usize) -> std::ops::Range<usize>;
+    /// Writes the initial state from per-robot initial conditions.
+    fn init_state(
+        &mut self,
+        p: &Problem,
+        at: Instant,
+        init: &[RobotInit],
+        x: &mut [f64],
+    ) -> Result<(), MethodError>;
+    /// The centralized right-hand side `ẋ = F(t, x)`.
+    fn rhs(&mut self, p: &Problem, at: Instant, x: &[f64], dx: &mut [f64]) -> Result<(), MethodError>;
+    /// Positions, velocities (and headings) of all robots at state `x`.
+    fn kinematics(
+        &mut self,
+        p: &Problem,
+        at: Instant,
+        x: &[f64],
+        out: &mut [RobotKinematics],
+    ) -> Result<(), MethodError>;
+    /// Reciprocal 1-norm condition number of the matrix factored in the last evaluation
+    /// (`J M⁻¹ Jᵀ` for Method I, `J_d` for Method III); `None` if the method factors nothing.
+    fn last_rcond(&self) -> Option<f64>;
+}
+
+/// The split form of a method: what each robot computes and what the coordinator computes.
+pub trait Split: Method {
+    /// Whether a coordinator takes part in every stage.
+    fn has_coordinator(&self) -> bool;
+    /// Robot `robot`'s message, from its own slice `local`.
+    fn uplink(&self, p: &Problem, robot: usize, at: Instant, local: &[f64]) -> Result<Uplink, MethodError>;
+    /// The coordinator: one downlink per robot from all uplinks. A no-op without coordinator.
+    fn coordinate(
+        &mut self,
+        p: &Problem,
+        at: Instant,
+        up: &[Uplink],
+        down: &mut [Downlink],
+    ) -> Result<(), MethodError>;
+    /// Derivative of robot `robot`'s slice. `up` is indexed by robot; only the entries a robot
+    /// receives are read (Method II: its constraint neighbours').
+    #[allow(clippy::too_many_arguments)]
+    fn local_rate(
+        &self,
+        p: &Problem,
+        robot: usize,
+        at: Instant,
+        local: &[f64],
+        up: &[Uplink],
+        down: &Downlink,
+        rate: &mut [f64],
+    ) -> Result<(), MethodError>;
+}
+
+/// Reads robot `r`'s position and velocity from a `[x, y, ẋ, ẏ]`-per-robot state.
+#[inline]
+pub(crate) fn pos_vel(x: &[f64], r: usize) -> (Vec2, Vec2) {
+    let s = &x[4 * r..4 * r + 4];
+    (Vec2::new(s[0], s[1]), Vec2::new(s[2], s[3]))
+}
+
+#[inline]
+pub(crate) fn v2(a: [f64; 2]) -> Vec2 {
+    Vec2::new(a[0], a[1])
+}
+
+#[inline]
+pub(crate) fn arr(v: Vec2) -> [f64; 2] {
+    [v.x, v.y]
+}
+
+/// Checks that every robot uses the point-mass dynamic model the constrained methods assume.
+pub(crate) fn require_point_dynamic(p: &Problem, method: &'static str) -> Result<(), MethodError> {
+    for (k, r) in p.robots.iter().enumerate() {
+        if r.model != crate::robot::RobotModel::PointDynamic {
+            return Err(MethodError::Unsupported {
+                method,
+                reason: format!(
+                    "robot {k} ({}) uses {:?}; the constrained methods need point_dynamic robots",
+                    r.name, r.model
+                ),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Fails with `NonFinite` if `v` is not finite.
+#[inline]
+pub(crate) fn finite(v: Vec2, what: &'static str, robot: usize) -> Result<Vec2, MethodError> {
+    if v.x.is_finite() && v.y.is_finite() {
+        Ok(v)
+    } else {
+        Err(MethodError::NonFinite { what, robot: Some(robot) })
+    }
+}

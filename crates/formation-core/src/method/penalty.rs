@@ -1,0 +1,216 @@
+//! Method II: penalty springs and dampers, one per constraint (THESIS_NOTES item 5).
+//!
+//! `M q̈ = u − K q̇ − Jᵀ λ`, `λ = K_s C + K_d Ċ` with `K_s`, `K_d` diagonal over the constraints
+//! and `Ċ = J q̇ + C_t` (the neighbours' velocities enter through `J q̇`).
+//!
+//! Split form: robot `i` sends `(qᵢ, vᵢ)`; it receives its constraint neighbours' messages and
+//! computes the violations of its own constraints and their forces. No coordinator.
+
+use serde::{Deserialize, Serialize};
+
+use super::{
+    finite, pos_vel, require_point_dynamic, v2, Downlink, Method, MethodError, MethodKind, RobotInit,
+    RobotKinematics, Split, Uplink,
+};
+use crate::problem::Problem;
+use crate::time::Instant;
+use crate::Vec2;
+
+/// Parameters of Method II, one entry per constraint.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PenaltyParams {
+    /// Spring stiffness `K_s` per constraint (> 0).
+    pub k_s: Vec<f64>,
+    /// Damping `K_d` per constraint (≥ 0).
+    pub k_d: Vec<f64>,
+}
+
+/// Method II.
+#[derive(Debug, Clone)]
+pub struct Penalty {
+    params: PenaltyParams,
+    n: usize,
+    q: Vec<Vec2>,
+    v: Vec<Vec2>,
+    jac: Vec<f64>,
+    c: Vec<f64>,
+    lam: Vec<f64>,
+}
+
+impl Penalty {
+    /// Sets up Method II for `p`; checks one gain per constraint.
+    pub fn new(p: &Problem, params: PenaltyParams) -> Result<Self, MethodError> {
+        require_point_dynamic(p, "penalty")?;
+        let m = p.formation.len();
+        if m == 0 {
+            return Err(MethodError::Unsupported {
+                method: "penalty",
+                reason: "the problem has no formation constraints; use the free method".into(),
+            });
+        }
+        for (name, gains, min_ok) in [("k_s", &params.k_s, false), ("k_d", &params.k_d, true)] {
+            if gains.len() != m {
+                return Err(MethodError::Parameter {
+                    method: "penalty",
+                    name,
+                    value: format!("{} entries", gains.len()),
+                    expected: format!("must have one entry per constraint ({m})"),
+                });
+            }
+            for g in gains {
+                let ok = g.is_finite() && if min_ok { *g >= 0.0 } else { *g > 0.0 };
+                if !ok {
+                    return Err(MethodError::Parameter {
+                        method: "penalty",
+                        name,
+                        value: g.to_string(),
+                        expected: if min_ok { "must be ≥ 0".into() } else { "must be > 0".into() },
+                    });
+                }
+            }
+        }
+        let n = p.n();
+        Ok(Self {
+            params,
+            n,
+            q: vec![Vec2::zeros(); n],
+            v: vec![Vec2::zeros(); n],
+            jac: vec![0.0; m * 2 * n],
+            c: vec![0.0; m],
+            lam: vec![0.0; m],
+        })
+    }
+}
+
+impl Method for Penalty {
+    fn kind(&self) -> MethodKind {
+        MethodKind::Penalty
+    }
+
+    fn state_len(&self) -> usize {
+        4 * self.n
+    }
+
+    fn slice(&self, robot: usize) -> std::ops::Range<usize> {
+        4 * robot..4 * robot + 4
+    }
+
+    fn init_state(
+        &mut self,
+        _p: &Problem,
+        _at: Instant,
+        init: &[RobotInit],
+        x: &mut [f64],
+    ) -> Result<(), MethodError> {
+        for (r, i) in init.iter().enumerate() {
+            x[4 * r..4 * r + 4].copy_from_slice(&[i.position.x, i.position.y, i.velocity.x, i.velocity.y]);
+        }
+        Ok(())
+    }
+
+    /// The matrix form (6.41) with dense `J`.
+    fn rhs(&mut self, p: &Problem, at: Instant, x: &[f64], dx: &mut [f64]) -> Result<(), MethodError> {
+        let (n, m, cols) = (self.n, p.formation.len(), 2 * self.n);
+        for r in 0..n {
+            let (q, v) = pos_vel(x, r);
+            self.q[r] = q;
+            self.v[r] = v;
+        }
+        p.formation.jacobian(&self.q, &mut self.jac);
+        p.formation.residuals(&self.q, at, &mut self.c);
+        for a in 0..m {
+            let mut jv = 0.0;
+            for c in 0..cols {
+                let vc = if c % 2 == 0 { self.v[c / 2].x } else { self.v[c / 2].y };
+                jv += self.jac[a * cols + c] * vc;
+            }
+            let len = p.formation.edges()[a].length.eval(at);
+            let c_dot = jv - 2.0 * len.c * len.c_dot;
+            self.lam[a] = self.params.k_s[a] * self.c[a] + self.params.k_d[a] * c_dot;
+        }
+        for r in 0..n {
+            let u = finite(p.command(self.q[r]), "potential gradient", r)?;
+            let f = u - self.v[r] * p.robots[r].damping;
+            let mut jtl = [0.0; 2];
+            for (axis, out) in jtl.iter_mut().enumerate() {
+                for a in 0..m {
+                    *out += self.jac[a * cols + 2 * r + axis] * self.lam[a];
+                }
+            }
+            let acc = finite((f - v2(jtl)) / p.robots[r].mass, "acceleration", r)?;
+            dx[4 * r..4 * r + 4].copy_from_slice(&[self.v[r].x, self.v[r].y, acc.x, acc.y]);
+        }
+        Ok(())
+    }
+
+    fn kinematics(
+        &mut self,
+        _p: &Problem,
+        _at: Instant,
+        x: &[f64],
+        out: &mut [RobotKinematics],
+    ) -> Result<(), MethodError> {
+        for (r, o) in out.iter_mut().enumerate().take(self.n) {
+            let (q, v) = pos_vel(x, r);
+            *o = RobotKinematics { position: q, velocity: v, heading: None };
+        }
+        Ok(())
+    }
+
+    fn last_rcond(&self) -> Option<f64> {
+        None
+    }
+}
+
+impl Split for Penalty {
+    fn has_coordinator(&self) -> bool {
+        false
+    }
+
+    fn uplink(
+        &self,
+        _p: &Problem,
+        _robot: usize,
+        _at: Instant,
+        local: &[f64],
+    ) -> Result<Uplink, MethodError> {
+        Ok(Uplink { q: [local[0], local[1]], a: [local[2], local[3]], b: [0.0; 2] })
+    }
+
+    fn coordinate(
+        &mut self,
+        _p: &Problem,
+        _at: Instant,
+        _up: &[Uplink],
+        _down: &mut [Downlink],
+    ) -> Result<(), MethodError> {
+        Ok(())
+    }
+
+    fn local_rate(
+        &self,
+        p: &Problem,
+        robot: usize,
+        at: Instant,
+        local: &[f64],
+        up: &[Uplink],
+        _down: &Downlink,
+        rate: &mut [f64],
+    ) -> Result<(), MethodError> {
+        let q = Vec2::new(local[0], local[1]);
+        let v = Vec2::new(local[2], local[3]);
+        let u = finite(p.command(q), "potential gradient", robot)?;
+        let mut force = u - v * p.robots[robot].damping;
+        for &k in p.formation.incident(robot) {
+            let e = &p.formation.edges()[k];
+            let (ui, uj) = (&up[e.i], &up[e.j]);
+            let ev = p.formation.eval_edge(k, v2(ui.q), v2(uj.q), v2(ui.a), v2(uj.a), at);
+            let lam = self.params.k_s[k] * ev.c + self.params.k_d[k] * ev.c_dot;
+            let s = if e.i == robot { 2.0 } else { -2.0 };
+            force -= ev.d * (s * lam);
+        }
+        let acc = finite(force / p.robots[robot].mass, "acceleration", robot)?;
+        rate[..4].copy_from_slice(&[v.x, v.y, acc.x, acc.y]);
+        Ok(())
+    }
+}

@@ -1,0 +1,154 @@
+//! Groups without formation (5.14)–(5.16): every robot follows the field on its own.
+
+use super::{Downlink, Method, MethodError, MethodKind, RobotInit, RobotKinematics, Split, Uplink};
+use crate::problem::Problem;
+use crate::robot::RobotModel;
+use crate::time::Instant;
+use crate::Vec2;
+
+/// No constraints: each robot integrates its own model under its own command.
+#[derive(Debug, Clone)]
+pub struct Unconstrained {
+    offsets: Vec<usize>,
+}
+
+impl Unconstrained {
+    /// Lays out the state of `p`'s robots.
+    pub fn new(p: &Problem) -> Result<Self, MethodError> {
+        if !p.formation.is_empty() {
+            return Err(MethodError::Unsupported {
+                method: "free",
+                reason: format!(
+                    "the problem has {} formation constraints; choose lagrange, penalty or projection",
+                    p.formation.len()
+                ),
+            });
+        }
+        let mut offsets = Vec::with_capacity(p.n() + 1);
+        let mut o = 0;
+        for r in &p.robots {
+            offsets.push(o);
+            o += r.model.state_len();
+        }
+        offsets.push(o);
+        Ok(Self { offsets })
+    }
+}
+
+impl Method for Unconstrained {
+    fn kind(&self) -> MethodKind {
+        MethodKind::Free
+    }
+
+    fn state_len(&self) -> usize {
+        *self.offsets.last().unwrap_or(&0)
+    }
+
+    fn slice(&self, robot: usize) -> std::ops::Range<usize> {
+        self.offsets[robot]..self.offsets[robot + 1]
+    }
+
+    fn init_state(
+        &mut self,
+        p: &Problem,
+        _at: Instant,
+        init: &[RobotInit],
+        x: &mut [f64],
+    ) -> Result<(), MethodError> {
+        for (r, robot) in p.robots.iter().enumerate() {
+            let s = &mut x[self.slice(r)];
+            let i = init[r];
+            s[0] = i.position.x;
+            s[1] = i.position.y;
+            match robot.model {
+                RobotModel::PointKinematic => {}
+                RobotModel::PointDynamic => {
+                    s[2] = i.velocity.x;
+                    s[3] = i.velocity.y;
+                }
+                RobotModel::UnicycleKinematic { .. } => s[2] = i.heading,
+            }
+        }
+        Ok(())
+    }
+
+    fn rhs(&mut self, p: &Problem, _at: Instant, x: &[f64], dx: &mut [f64]) -> Result<(), MethodError> {
+        for (r, robot) in p.robots.iter().enumerate() {
+            let range = self.slice(r);
+            let s = &x[range.clone()];
+            let u = super::finite(p.command(robot.model.position(s)), "command", r)?;
+            robot.model.rate(robot, s, u, &mut dx[range]);
+        }
+        Ok(())
+    }
+
+    fn kinematics(
+        &mut self,
+        p: &Problem,
+        _at: Instant,
+        x: &[f64],
+        out: &mut [RobotKinematics],
+    ) -> Result<(), MethodError> {
+        let mut rate = [0.0; 4];
+        for (r, robot) in p.robots.iter().enumerate() {
+            let s = &x[self.slice(r)];
+            let q = robot.model.position(s);
+            robot.model.rate(robot, s, p.command(q), &mut rate);
+            out[r] = RobotKinematics {
+                position: q,
+                velocity: Vec2::new(rate[0], rate[1]),
+                heading: match robot.model {
+                    RobotModel::UnicycleKinematic { .. } => Some(s[2]),
+                    _ => None,
+                },
+            };
+        }
+        Ok(())
+    }
+
+    fn last_rcond(&self) -> Option<f64> {
+        None
+    }
+}
+
+impl Split for Unconstrained {
+    fn has_coordinator(&self) -> bool {
+        false
+    }
+
+    fn uplink(
+        &self,
+        _p: &Problem,
+        _robot: usize,
+        _at: Instant,
+        local: &[f64],
+    ) -> Result<Uplink, MethodError> {
+        Ok(Uplink { q: [local[0], local[1]], ..Uplink::default() })
+    }
+
+    fn coordinate(
+        &mut self,
+        _p: &Problem,
+        _at: Instant,
+        _up: &[Uplink],
+        _down: &mut [Downlink],
+    ) -> Result<(), MethodError> {
+        Ok(())
+    }
+
+    fn local_rate(
+        &self,
+        p: &Problem,
+        robot: usize,
+        _at: Instant,
+        local: &[f64],
+        _up: &[Uplink],
+        _down: &Downlink,
+        rate: &mut [f64],
+    ) -> Result<(), MethodError> {
+        let model = &p.robots[robot].model;
+        let u = super::finite(p.command(model.position(local)), "command", robot)?;
+        model.rate(&p.robots[robot], local, u, rate);
+        Ok(())
+    }
+}

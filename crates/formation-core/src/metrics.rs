@@ -1,0 +1,109 @@
+//! What a run measured: formation error (7.4), constraint residual, distance to the target,
+//! clearance and conditioning, accumulated step by step.
+
+use serde::{Deserialize, Serialize};
+
+/// Measurements of one instant.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Sample {
+    /// Time.
+    pub t: f64,
+    /// Total formation error (7.4) against the scheduled lengths.
+    pub formation_error: f64,
+    /// ‖C(q, t)‖₂.
+    pub residual: f64,
+    /// Distance of the robots' centroid to the target.
+    pub centroid_distance: f64,
+    /// Smallest distance of any robot to any obstacle surface, if there are obstacles.
+    pub clearance: Option<f64>,
+    /// Reciprocal condition number of the matrix factored in the last evaluation of the step,
+    /// for the methods that factor one.
+    pub rcond: Option<f64>,
+}
+
+/// Summary statistics of a run (or of the part of it that ran).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct Metrics {
+    /// Samples taken (initial state and every step).
+    pub samples: usize,
+    /// Largest formation error.
+    pub formation_error_max: f64,
+    /// Mean formation error over the samples.
+    pub formation_error_mean: f64,
+    /// Formation error of the last sample.
+    pub formation_error_final: f64,
+    /// Time of the largest formation error.
+    pub formation_error_max_t: f64,
+    /// Largest ‖C‖.
+    pub residual_max: f64,
+    /// ‖C‖ of the last sample.
+    pub residual_final: f64,
+    /// Centroid distance to the target at the last sample.
+    pub centroid_distance_final: f64,
+    /// Smallest centroid distance over the run.
+    pub centroid_distance_min: f64,
+    /// First time the centroid came within the target tolerance, if it did.
+    pub target_first_reached_t: Option<f64>,
+    /// Whether the last sample is within the target tolerance.
+    pub target_reached: bool,
+    /// Target tolerance used.
+    pub target_tolerance: f64,
+    /// Smallest clearance to obstacles over the run, if there are obstacles.
+    pub clearance_min: Option<f64>,
+    /// Smallest reciprocal condition number of the factored matrix over every evaluation.
+    pub rcond_min: Option<f64>,
+    /// Time of the last sample.
+    pub t_final: f64,
+}
+
+/// Accumulates [`Metrics`] from [`Sample`]s and condition numbers.
+#[derive(Debug, Clone)]
+pub struct MetricsAccumulator {
+    m: Metrics,
+    sum_error: f64,
+}
+
+impl MetricsAccumulator {
+    /// Starts with the given target tolerance.
+    pub fn new(target_tolerance: f64) -> Self {
+        Self {
+            m: Metrics { target_tolerance, centroid_distance_min: f64::INFINITY, ..Metrics::default() },
+            sum_error: 0.0,
+        }
+    }
+
+    /// Adds one sample.
+    pub fn add(&mut self, s: &Sample) {
+        let m = &mut self.m;
+        m.samples += 1;
+        if s.formation_error > m.formation_error_max || m.samples == 1 {
+            m.formation_error_max = s.formation_error;
+            m.formation_error_max_t = s.t;
+        }
+        self.sum_error += s.formation_error;
+        m.formation_error_mean = self.sum_error / m.samples as f64;
+        m.formation_error_final = s.formation_error;
+        m.residual_max = m.residual_max.max(s.residual);
+        m.residual_final = s.residual;
+        m.centroid_distance_final = s.centroid_distance;
+        m.centroid_distance_min = m.centroid_distance_min.min(s.centroid_distance);
+        m.target_reached = s.centroid_distance <= m.target_tolerance;
+        if m.target_reached && m.target_first_reached_t.is_none() {
+            m.target_first_reached_t = Some(s.t);
+        }
+        if let Some(c) = s.clearance {
+            m.clearance_min = Some(m.clearance_min.map_or(c, |x| x.min(c)));
+        }
+        m.t_final = s.t;
+    }
+
+    /// Records the reciprocal condition number of one evaluation.
+    pub fn add_rcond(&mut self, r: f64) {
+        self.m.rcond_min = Some(self.m.rcond_min.map_or(r, |x| x.min(r)));
+    }
+
+    /// The metrics so far.
+    pub fn metrics(&self) -> &Metrics {
+        &self.m
+    }
+}

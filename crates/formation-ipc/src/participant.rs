@@ -1,0 +1,105 @@
+//! [`Participant`]: one process's membership in a run (owns its iceoryx2 node).
+
+use std::rc::Rc;
+use std::time::Duration;
+
+use iceoryx2::config::Config;
+use iceoryx2::node::{NodeCreationFailure, NodeWaitFailure};
+use iceoryx2::prelude::*;
+
+use crate::liveness::Liveness;
+use crate::run_id::{run_config, Role, RunId};
+
+/// Errors of [`Participant::join`].
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum JoinError {
+    /// The node name derived from run and role is not a valid iceoryx2 node name.
+    #[error("invalid node name {name:?}: {reason}")]
+    NodeName {
+        /// The rejected name.
+        name: String,
+        /// iceoryx2's complaint.
+        reason: String,
+    },
+    /// iceoryx2 could not create the node.
+    #[error("creating iceoryx2 node {name:?} failed: {source}")]
+    Node {
+        /// Node name.
+        name: String,
+        /// iceoryx2 error.
+        #[source]
+        source: NodeCreationFailure,
+    },
+}
+
+/// One process's membership in a run: its [`Role`] and its iceoryx2 node (named
+/// `<run>/<role>`, created in the run's iceoryx2 domain, see [`run_config`]).
+///
+/// Open [`Topic`](crate::Topic)s with [`Participant::topic`]. Dropping the participant (and all
+/// its topics) releases every iceoryx2 resource of this process; `std::process::exit` would
+/// skip that, so return from `main` or drop explicitly before exiting.
+///
+/// Creating a participant installs iceoryx2's SIGINT/SIGTERM handler: those signals no longer
+/// kill the process but make waits return [`RecvError::Terminated`](crate::RecvError), so
+/// the process can clean up.
+#[derive(Debug)]
+pub struct Participant {
+    run: RunId,
+    role: Role,
+    name: String,
+    pub(crate) node: Rc<Node<ipc::Service>>,
+}
+
+impl Participant {
+    /// Joins `run` as `role`.
+    pub fn join(run: &RunId, role: Role) -> Result<Self, JoinError> {
+        let name = role.node_name(run);
+        let node_name = NodeName::new(&name)
+            .map_err(|e| JoinError::NodeName { name: name.clone(), reason: format!("{e:?}") })?;
+        let config = run_config(run);
+        let node = NodeBuilder::new()
+            .name(&node_name)
+            .config(&config)
+            .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+            .create::<ipc::Service>()
+            .map_err(|source| JoinError::Node { name: name.clone(), source })?;
+        // Installs the termination handler now rather than at the first wait, so that the
+        // behaviour on SIGTERM does not depend on timing.
+        let _ = node.wait(Duration::ZERO);
+        Ok(Self { run: run.clone(), role, name, node: Rc::new(node) })
+    }
+
+    /// The run joined.
+    pub fn run(&self) -> &RunId {
+        &self.run
+    }
+
+    /// This process's role.
+    pub fn role(&self) -> Role {
+        self.role
+    }
+
+    /// This process's node name (`<run>/agent-3`).
+    pub fn node_name(&self) -> &str {
+        &self.name
+    }
+
+    /// The iceoryx2 configuration of the run.
+    pub fn config(&self) -> &Config {
+        self.node.config()
+    }
+
+    /// A liveness monitor for this run.
+    pub fn liveness(&self) -> Liveness {
+        Liveness::with_config(&self.run, self.node.config().clone())
+    }
+
+    /// Whether SIGINT or SIGTERM was received.
+    pub fn termination_requested(&self) -> bool {
+        termination_requested(&self.node)
+    }
+}
+
+pub(crate) fn termination_requested(node: &Node<ipc::Service>) -> bool {
+    matches!(node.wait(Duration::ZERO), Err(NodeWaitFailure::TerminationRequest))
+}

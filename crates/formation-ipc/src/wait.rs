@@ -1,0 +1,374 @@
+//! How a receiver waits for the next message: [`WaitStrategy`].
+//!
+//! Measured on the 2-core development machine (see the crate README / `ipc-barrier`): a blocking
+//! wake-up across cores costs ~40 µs, a `sched_yield` poll round trip ~2 µs but keeps a core
+//! busy, and pure spinning collapses as soon as there are more processes than cores. The
+//! default is therefore a bounded poll-then-block.
+//!
+//! Whatever the strategy, waits are always bounded: blocking waits use a timeout, and every
+//! wait periodically checks the deadline, peer liveness and termination requests.
+
+use core::fmt;
+use core::str::FromStr;
+use core::time::Duration;
+
+use serde::{Deserialize, Serialize};
+
+/// Strategy used by [`Topic::recv_until`](crate::Topic::recv_until) while no message is
+/// available.
+///
+/// Deserializable (internally tagged with `kind`, kebab-case), e.g. in TOML:
+///
+/// ```toml
+/// wait = { kind = "poll-then-block", polls = 50, block = "5ms" }
+/// # or: wait = { kind = "spin", spins = 64 } / { kind = "yield", polls = 1 } / { kind = "block" }
+/// ```
+///
+/// Durations are strings with a unit (`ns`, `us`, `ms`, `s`) or integers in microseconds. On the
+/// command line the same strategies are written `spin[:SPINS]`, `yield[:POLLS]`,
+/// `ptb[:POLLS[:BLOCK]]` (or `poll-then-block…`) and `block`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+pub enum WaitStrategy {
+    /// Busy-poll, executing `spins` CPU spin-loop hints between two polls. Never gives up the
+    /// core; only sensible when every process has a core of its own.
+    Spin {
+        /// Spin-loop hints between two polls.
+        #[serde(default = "default_spins")]
+        spins: u32,
+    },
+    /// Poll and call `sched_yield` after every `polls` empty polls. Never blocks: lets other
+    /// runnable processes on the core go first, but still burns the core when they do not.
+    Yield {
+        /// Empty polls between two yields (`1` = yield after every empty poll).
+        #[serde(default = "default_yield_polls")]
+        polls: u32,
+    },
+    /// Poll up to `polls` times (yielding between polls), then block on the topic's event
+    /// listener for at most `block` per wake-up. Polling restarts after every notification,
+    /// since the next message usually follows shortly.
+    PollThenBlock {
+        /// Yield-polls before blocking.
+        polls: u32,
+        /// Upper bound of a single blocking wait (it is also cut by the deadline and the
+        /// liveness-check interval).
+        #[serde(with = "duration_serde")]
+        block: Duration,
+    },
+    /// Block on the event listener right away (with a timeout, never forever).
+    Block,
+}
+
+fn default_spins() -> u32 {
+    64
+}
+
+fn default_yield_polls() -> u32 {
+    1
+}
+
+impl WaitStrategy {
+    /// The strategy chosen by measurement on the development machine (see the crate docs):
+    /// `PollThenBlock { polls: 50, block: 5ms }`.
+    pub const DEFAULT: WaitStrategy =
+        WaitStrategy::PollThenBlock { polls: 50, block: Duration::from_millis(5) };
+
+    /// Whether this strategy ever blocks on the event listener (and therefore needs senders to
+    /// notify).
+    pub fn blocks(&self) -> bool {
+        matches!(self, WaitStrategy::PollThenBlock { .. } | WaitStrategy::Block)
+    }
+}
+
+impl Default for WaitStrategy {
+    fn default() -> Self {
+        Self::DEFAULT
+    }
+}
+
+/// Error of parsing a [`WaitStrategy`] from its command-line form.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum WaitStrategyParseError {
+    /// Unknown strategy name.
+    #[error("unknown wait strategy {0:?} (expected spin[:SPINS], yield[:POLLS], ptb[:POLLS[:BLOCK]] or block)")]
+    UnknownKind(String),
+    /// A numeric parameter did not parse.
+    #[error("invalid number {0:?} in wait strategy")]
+    BadNumber(String),
+    /// A duration parameter did not parse.
+    #[error(transparent)]
+    BadDuration(#[from] DurationParseError),
+    /// Too many `:`-separated parameters.
+    #[error("too many parameters in wait strategy {0:?}")]
+    TooManyParams(String),
+}
+
+impl FromStr for WaitStrategy {
+    type Err = WaitStrategyParseError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let mut parts = s.split(':');
+        let kind = parts.next().unwrap_or_default().trim().to_ascii_lowercase();
+        let params: Vec<&str> = parts.collect();
+        let num = |i: usize, default: u32| -> Result<u32, WaitStrategyParseError> {
+            match params.get(i) {
+                None => Ok(default),
+                Some(p) => p.trim().parse().map_err(|_| WaitStrategyParseError::BadNumber((*p).to_owned())),
+            }
+        };
+        let max_params = |n: usize| {
+            if params.len() > n {
+                Err(WaitStrategyParseError::TooManyParams(s.to_owned()))
+            } else {
+                Ok(())
+            }
+        };
+        match kind.as_str() {
+            "spin" => {
+                max_params(1)?;
+                Ok(WaitStrategy::Spin { spins: num(0, default_spins())? })
+            }
+            "yield" => {
+                max_params(1)?;
+                Ok(WaitStrategy::Yield { polls: num(0, default_yield_polls())?.max(1) })
+            }
+            "ptb" | "poll-then-block" | "pollthenblock" => {
+                max_params(2)?;
+                let (default_polls, default_block) = match WaitStrategy::DEFAULT {
+                    WaitStrategy::PollThenBlock { polls, block } => (polls, block),
+                    _ => (50, Duration::from_millis(5)),
+                };
+                let block = match params.get(1) {
+                    None => default_block,
+                    Some(p) => parse_duration(p)?,
+                };
+                Ok(WaitStrategy::PollThenBlock { polls: num(0, default_polls)?, block })
+            }
+            "block" => {
+                max_params(0)?;
+                Ok(WaitStrategy::Block)
+            }
+            _ => Err(WaitStrategyParseError::UnknownKind(s.to_owned())),
+        }
+    }
+}
+
+impl fmt::Display for WaitStrategy {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            WaitStrategy::Spin { spins } => write!(f, "spin:{spins}"),
+            WaitStrategy::Yield { polls } => write!(f, "yield:{polls}"),
+            WaitStrategy::PollThenBlock { polls, block } => {
+                write!(f, "ptb:{polls}:{}", format_duration(*block))
+            }
+            WaitStrategy::Block => f.write_str("block"),
+        }
+    }
+}
+
+/// What the waiting loop should do after an empty poll.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Idle {
+    /// Poll again (the idler already spun or yielded).
+    Poll,
+    /// Block on the listener for at most this long.
+    Block(Duration),
+}
+
+/// Per-wait state of a [`WaitStrategy`].
+#[derive(Debug)]
+pub(crate) struct Idler {
+    strategy: WaitStrategy,
+    empty_polls: u32,
+}
+
+impl Idler {
+    pub(crate) fn new(strategy: WaitStrategy) -> Self {
+        Self { strategy, empty_polls: 0 }
+    }
+
+    /// Called after a poll found nothing.
+    pub(crate) fn on_empty(&mut self) -> Idle {
+        match self.strategy {
+            WaitStrategy::Spin { spins } => {
+                for _ in 0..spins.max(1) {
+                    core::hint::spin_loop();
+                }
+                Idle::Poll
+            }
+            WaitStrategy::Yield { polls } => {
+                self.empty_polls += 1;
+                if self.empty_polls >= polls.max(1) {
+                    self.empty_polls = 0;
+                    std::thread::yield_now();
+                } else {
+                    core::hint::spin_loop();
+                }
+                Idle::Poll
+            }
+            WaitStrategy::PollThenBlock { polls, block } => {
+                if self.empty_polls < polls {
+                    self.empty_polls += 1;
+                    std::thread::yield_now();
+                    Idle::Poll
+                } else {
+                    Idle::Block(block.max(Duration::from_micros(1)))
+                }
+            }
+            WaitStrategy::Block => Idle::Block(Duration::MAX),
+        }
+    }
+
+    /// Called when a blocking wait was ended by a notification: start polling again.
+    pub(crate) fn on_notified(&mut self) {
+        self.empty_polls = 0;
+    }
+}
+
+/// Error of parsing a duration such as `5ms`.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("invalid duration {0:?} (expected e.g. 250us, 5ms, 1s, or an integer number of microseconds)")]
+pub struct DurationParseError(pub String);
+
+/// Parses `"<int><unit>"` with unit `ns`, `us`, `ms` or `s`; a bare integer is microseconds.
+pub fn parse_duration(s: &str) -> Result<Duration, DurationParseError> {
+    let t = s.trim();
+    let split = t.find(|c: char| !c.is_ascii_digit()).unwrap_or(t.len());
+    let (digits, unit) = t.split_at(split);
+    let value: u64 = digits.parse().map_err(|_| DurationParseError(s.to_owned()))?;
+    match unit.trim() {
+        "ns" => Ok(Duration::from_nanos(value)),
+        "" | "us" | "µs" => Ok(Duration::from_micros(value)),
+        "ms" => Ok(Duration::from_millis(value)),
+        "s" => Ok(Duration::from_secs(value)),
+        _ => Err(DurationParseError(s.to_owned())),
+    }
+}
+
+/// Formats a duration in the largest unit that represents it exactly.
+pub fn format_duration(d: Duration) -> String {
+    let ns = d.as_nanos();
+    if ns % 1_000_000_000 == 0 {
+        format!("{}s", ns / 1_000_000_000)
+    } else if ns % 1_000_000 == 0 {
+        format!("{}ms", ns / 1_000_000)
+    } else if ns % 1_000 == 0 {
+        format!("{}us", ns / 1_000)
+    } else {
+        format!("{ns}ns")
+    }
+}
+
+mod duration_serde {
+    use core::time::Duration;
+    use serde::{de, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(d: &Duration, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(&super::format_duration(*d))
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Duration, D::Error> {
+        struct V;
+        impl de::Visitor<'_> for V {
+            type Value = Duration;
+            fn expecting(&self, f: &mut core::fmt::Formatter) -> core::fmt::Result {
+                f.write_str("a duration like \"5ms\" or an integer number of microseconds")
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<Duration, E> {
+                super::parse_duration(v).map_err(E::custom)
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<Duration, E> {
+                Ok(Duration::from_micros(v))
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<Duration, E> {
+                u64::try_from(v).map(Duration::from_micros).map_err(|_| E::custom("negative duration"))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parse_cli_forms() {
+        assert_eq!("spin".parse::<WaitStrategy>().unwrap(), WaitStrategy::Spin { spins: 64 });
+        assert_eq!("spin:8".parse::<WaitStrategy>().unwrap(), WaitStrategy::Spin { spins: 8 });
+        assert_eq!("yield".parse::<WaitStrategy>().unwrap(), WaitStrategy::Yield { polls: 1 });
+        assert_eq!("yield:4".parse::<WaitStrategy>().unwrap(), WaitStrategy::Yield { polls: 4 });
+        assert_eq!("block".parse::<WaitStrategy>().unwrap(), WaitStrategy::Block);
+        assert_eq!("ptb".parse::<WaitStrategy>().unwrap(), WaitStrategy::DEFAULT);
+        assert_eq!(
+            "ptb:100:2ms".parse::<WaitStrategy>().unwrap(),
+            WaitStrategy::PollThenBlock { polls: 100, block: Duration::from_millis(2) }
+        );
+        assert_eq!(
+            "poll-then-block:7:250us".parse::<WaitStrategy>().unwrap(),
+            WaitStrategy::PollThenBlock { polls: 7, block: Duration::from_micros(250) }
+        );
+        assert!("nap".parse::<WaitStrategy>().is_err());
+        assert!("spin:x".parse::<WaitStrategy>().is_err());
+        assert!("block:1".parse::<WaitStrategy>().is_err());
+        assert!("ptb:1:5parsecs".parse::<WaitStrategy>().is_err());
+        for s in [
+            WaitStrategy::Spin { spins: 3 },
+            WaitStrategy::Yield { polls: 2 },
+            WaitStrategy::PollThenBlock { polls: 9, block: Duration::from_micros(1500) },
+            WaitStrategy::Block,
+        ] {
+            assert_eq!(s.to_string().parse::<WaitStrategy>().unwrap(), s);
+        }
+    }
+
+    #[test]
+    fn deserialize_toml_and_json() {
+        #[derive(Deserialize)]
+        struct Cfg {
+            wait: WaitStrategy,
+        }
+        let c: Cfg = toml::from_str(r#"wait = { kind = "poll-then-block", polls = 50, block = "5ms" }"#).unwrap();
+        assert_eq!(c.wait, WaitStrategy::PollThenBlock { polls: 50, block: Duration::from_millis(5) });
+        let c: Cfg = toml::from_str(r#"wait = { kind = "spin" }"#).unwrap();
+        assert_eq!(c.wait, WaitStrategy::Spin { spins: 64 });
+        let c: Cfg = toml::from_str(r#"wait = { kind = "block" }"#).unwrap();
+        assert_eq!(c.wait, WaitStrategy::Block);
+        let w: WaitStrategy =
+            serde_json::from_str(r#"{"kind":"poll-then-block","polls":3,"block":750}"#).unwrap();
+        assert_eq!(w, WaitStrategy::PollThenBlock { polls: 3, block: Duration::from_micros(750) });
+        let w: WaitStrategy = serde_json::from_str(r#"{"kind":"yield","polls":2}"#).unwrap();
+        assert_eq!(w, WaitStrategy::Yield { polls: 2 });
+        assert!(serde_json::from_str::<WaitStrategy>(r#"{"kind":"nap"}"#).is_err());
+        // Round trip through JSON.
+        let s = serde_json::to_string(&WaitStrategy::DEFAULT).unwrap();
+        assert_eq!(serde_json::from_str::<WaitStrategy>(&s).unwrap(), WaitStrategy::DEFAULT);
+    }
+
+    #[test]
+    fn idler_poll_then_block() {
+        let mut idler = Idler::new(WaitStrategy::PollThenBlock { polls: 2, block: Duration::from_millis(1) });
+        assert_eq!(idler.on_empty(), Idle::Poll);
+        assert_eq!(idler.on_empty(), Idle::Poll);
+        assert_eq!(idler.on_empty(), Idle::Block(Duration::from_millis(1)));
+        assert_eq!(idler.on_empty(), Idle::Block(Duration::from_millis(1)));
+        idler.on_notified();
+        assert_eq!(idler.on_empty(), Idle::Poll);
+        let mut block = Idler::new(WaitStrategy::Block);
+        assert!(matches!(block.on_empty(), Idle::Block(_)));
+        let mut spin = Idler::new(WaitStrategy::Spin { spins: 1 });
+        assert_eq!(spin.on_empty(), Idle::Poll);
+    }
+
+    #[test]
+    fn durations() {
+        assert_eq!(parse_duration("5ms").unwrap(), Duration::from_millis(5));
+        assert_eq!(parse_duration("250").unwrap(), Duration::from_micros(250));
+        assert_eq!(parse_duration("3s").unwrap(), Duration::from_secs(3));
+        assert_eq!(parse_duration("10ns").unwrap(), Duration::from_nanos(10));
+        assert!(parse_duration("ms").is_err());
+        assert!(parse_duration("-1ms").is_err());
+        assert_eq!(format_duration(Duration::from_micros(1500)), "1500us");
+        assert_eq!(format_duration(Duration::from_millis(5)), "5ms");
+    }
+}

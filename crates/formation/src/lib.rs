@@ -1,0 +1,8 @@
+//! The `formation` command: scenario files, the single-process planner and its outputs.
+//!
+//! `main.rs` parses the command line and sets up logging; everything else is here so that
+//! tests can drive it in-process.
+
+pub mod output;
+pub mod run;
+pub mod scenario;

@@ -1,0 +1,187 @@
+//! Scenario files: parsing, validation, and building the method a run uses.
+
+pub mod schema;
+mod validate;
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use formation_core::method::{
+    Composed, Lagrange, LagrangeParams, Method, MethodKind, Penalty, PenaltyParams, Projection,
+    ProjectionParams, RobotInit, Unconstrained,
+};
+use formation_core::problem::Problem;
+use formation_core::sim::SimConfig;
+
+pub use schema::ScenarioFile;
+pub use validate::parse_integrator;
+
+/// One problem found in a scenario.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Issue {
+    /// Dotted path of the field, e.g. `formation.edges[1].between`.
+    pub field: String,
+    /// What is wrong.
+    pub problem: String,
+    /// What would fix it.
+    pub fix: String,
+}
+
+/// A scenario that cannot be used, with every issue found.
+#[derive(Debug, Clone, thiserror::Error)]
+pub struct ScenarioError {
+    /// The file.
+    pub path: PathBuf,
+    /// The issues (at least one).
+    pub issues: Vec<Issue>,
+}
+
+impl fmt::Display for ScenarioError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let n = self.issues.len();
+        write!(f, "{}: {n} problem{}", self.path.display(), if n == 1 { "" } else { "s" })?;
+        for i in &self.issues {
+            write!(f, "\n  - {}: {}\n    fix: {}", i.field, i.problem, i.fix)?;
+        }
+        Ok(())
+    }
+}
+
+/// How the method's right-hand side is evaluated in one process.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Form {
+    /// The split (per-robot + coordinator) form composed in one process: exactly what the
+    /// multi-process runtime computes.
+    Split,
+    /// The thesis's matrix form.
+    Centralized,
+}
+
+/// A validated scenario.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    /// Where it was read from.
+    pub path: PathBuf,
+    /// The file as parsed (for the summary's resolved parameters).
+    pub file: Option<ScenarioFile>,
+    /// FNV-1a hash of the file's bytes (agents compare it in the handshake).
+    pub hash: u64,
+    /// The problem.
+    pub problem: Problem,
+    /// Initial conditions, per robot.
+    pub init: Vec<RobotInit>,
+    /// Time span and integrator.
+    pub sim: SimConfig,
+    /// Method when the command line names none.
+    pub default_method: MethodKind,
+    /// `[methods.lagrange]`
+    pub lagrange: Option<LagrangeParams>,
+    /// `[methods.penalty]`
+    pub penalty: Option<PenaltyParams>,
+    /// `[methods.projection]`
+    pub projection: Option<ProjectionParams>,
+    /// Robot names in index order.
+    pub names: Vec<String>,
+}
+
+/// FNV-1a, 64 bit.
+pub fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        h ^= u64::from(*b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+impl Scenario {
+    /// Reads, parses and validates a scenario file.
+    pub fn load(path: &Path) -> Result<Self, ScenarioError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError {
+            path: path.to_path_buf(),
+            issues: vec![Issue {
+                field: "(file)".into(),
+                problem: format!("cannot be read: {e}"),
+                fix: "check the path and its permissions".into(),
+            }],
+        })?;
+        Self::from_str(&text, path)
+    }
+
+    /// Parses and validates scenario text; `path` is used in messages.
+    pub fn from_str(text: &str, path: &Path) -> Result<Self, ScenarioError> {
+        let err = |issues| ScenarioError { path: path.to_path_buf(), issues };
+        let file: ScenarioFile = toml::from_str(text).map_err(|e| {
+            err(vec![Issue {
+                field: e.span().map(|s| line_col(text, s.start)).unwrap_or_else(|| "(toml)".into()),
+                problem: e.message().to_string(),
+                fix: "correct the TOML; docs/scenario-format.md (and the files in configs/) show every table and field".into(),
+            }])
+        })?;
+        let parts = validate::validate(&file).map_err(err)?;
+        let mut s = Scenario::from(parts);
+        s.path = path.to_path_buf();
+        s.hash = fnv1a(text.as_bytes());
+        s.file = Some(file);
+        Ok(s)
+    }
+
+    /// The scenario's name.
+    pub fn name(&self) -> &str {
+        self.file.as_ref().map(|f| f.scenario.name.as_str()).unwrap_or("scenario")
+    }
+
+    /// Checks that `kind` can run this scenario.
+    pub fn check_method(&self, kind: MethodKind) -> Result<(), ScenarioError> {
+        let mut issues = Vec::new();
+        if let Some(f) = &self.file {
+            validate::check_method_fits(&mut issues, "--method", kind, self.problem.formation.len(), f);
+        }
+        if issues.is_empty() {
+            Ok(())
+        } else {
+            Err(ScenarioError { path: self.path.clone(), issues })
+        }
+    }
+
+    /// Builds the method, evaluated in the given form.
+    pub fn build_method(&self, kind: MethodKind, form: Form) -> Result<Box<dyn Method>, ScenarioError> {
+        self.check_method(kind)?;
+        let p = &self.problem;
+        let n = p.n();
+        let wrap = |e: formation_core::method::MethodError| ScenarioError {
+            path: self.path.clone(),
+            issues: vec![Issue {
+                field: format!("methods.{}", kind.name()),
+                problem: e.to_string(),
+                fix: "correct the method parameters".into(),
+            }],
+        };
+        fn boxed<M: formation_core::method::Split + 'static>(m: M, form: Form, n: usize) -> Box<dyn Method> {
+            match form {
+                Form::Split => Box::new(Composed::new(m, n)),
+                Form::Centralized => Box::new(m),
+            }
+        }
+        Ok(match kind {
+            MethodKind::Free => boxed(Unconstrained::new(p).map_err(wrap)?, form, n),
+            MethodKind::Lagrange => {
+                boxed(Lagrange::new(p, self.lagrange.expect("checked")).map_err(wrap)?, form, n)
+            }
+            MethodKind::Penalty => {
+                boxed(Penalty::new(p, self.penalty.clone().expect("checked")).map_err(wrap)?, form, n)
+            }
+            MethodKind::Projection => {
+                boxed(Projection::new(p, self.projection.clone().expect("checked")).map_err(wrap)?, form, n)
+            }
+        })
+    }
+}
+
+fn line_col(text: &str, offset: usize) -> String {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    format!("line {line}, column {col}")
+}

@@ -1,0 +1,363 @@
+//! The scenario file as written: plain serde types, every table `deny_unknown_fields`.
+//! Nothing here is checked beyond its type; [`super::validate`] does the rest, once.
+
+use serde::{Deserialize, Serialize};
+
+/// A whole scenario file.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioFile {
+    /// Identification.
+    pub scenario: Meta,
+    /// Time span and integrator.
+    pub time: TimeCfg,
+    /// The goal.
+    pub target: TargetCfg,
+    /// The potential field.
+    pub field: FieldCfg,
+    /// How robots follow the field.
+    pub drive: DriveCfg,
+    /// Defaults for every robot.
+    #[serde(default)]
+    pub defaults: RobotDefaults,
+    /// The robots.
+    pub robots: Vec<RobotCfg>,
+    /// Distance constraints (absent: a free group).
+    #[serde(default)]
+    pub formation: Option<FormationCfg>,
+    /// Parameters of each method.
+    #[serde(default)]
+    pub methods: MethodsCfg,
+    /// Numerical safeguards.
+    #[serde(default)]
+    pub limits: LimitsCfg,
+}
+
+/// `[scenario]`
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Meta {
+    /// Short name used in output folder names (letters, digits, `-`, `_`).
+    pub name: String,
+    /// One-line title.
+    #[serde(default)]
+    pub title: String,
+    /// Where in the thesis this comes from.
+    #[serde(default)]
+    pub thesis: String,
+    /// Method used when the command line names none: free, lagrange, penalty, projection.
+    pub method: String,
+}
+
+/// `[time]`
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimeCfg {
+    /// Step size, seconds.
+    pub dt: f64,
+    /// End time, seconds (start is 0).
+    pub t_final: f64,
+    /// euler, heun, rk3, rk4, dp5.
+    #[serde(default = "default_integrator")]
+    pub integrator: String,
+}
+
+fn default_integrator() -> String {
+    "dp5".into()
+}
+
+/// `[target]`
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct TargetCfg {
+    /// Goal position.
+    pub position: [f64; 2],
+    /// Centroid distance that counts as reached.
+    #[serde(default = "default_tolerance")]
+    pub tolerance: f64,
+}
+
+fn default_tolerance() -> f64 {
+    0.1
+}
+
+/// `[field]`
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct FieldCfg {
+    /// Summed potential terms.
+    pub terms: Vec<TermCfg>,
+}
+
+/// A disc obstacle.
+#[derive(Debug, Clone, Copy, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct DiscCfg {
+    /// Centre.
+    pub center: [f64; 2],
+    /// Radius.
+    pub radius: f64,
+}
+
+/// An axis-aligned rectangle obstacle.
+#[derive(Debug, Clone, Copy, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct RectCfg {
+    /// Centre.
+    pub center: [f64; 2],
+    /// Width (x) and height (y).
+    pub size: [f64; 2],
+}
+
+/// One `[[field.terms]]` entry, by `kind`.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum TermCfg {
+    /// (3.2) `½ ξ ‖q − q_t‖^m`.
+    Power {
+        /// ξ
+        xi: f64,
+        /// m
+        m: f64,
+    },
+    /// (3.4) quadratic within `s`, conic beyond.
+    Composite {
+        /// ξ
+        xi: f64,
+        /// k
+        k: f64,
+        /// s
+        s: f64,
+        /// Accept ξ ≠ k (a jump at d = s, THESIS_NOTES item 8).
+        #[serde(default)]
+        allow_discontinuity: bool,
+    },
+    /// (3.6) FIRAS around one obstacle (`disc` or `rect`).
+    Firas {
+        /// η
+        eta: f64,
+        /// Influence distance ρ₀.
+        rho0: f64,
+        /// A disc obstacle.
+        disc: Option<DiscCfg>,
+        /// A rectangle obstacle.
+        rect: Option<RectCfg>,
+    },
+    /// (3.14) Ge–Cui around one obstacle.
+    GeCui {
+        /// η
+        eta: f64,
+        /// Influence distance ρ₀.
+        rho0: f64,
+        /// Exponent n of ρ_RT.
+        n: f64,
+        /// A disc obstacle.
+        disc: Option<DiscCfg>,
+        /// A rectangle obstacle.
+        rect: Option<RectCfg>,
+    },
+    /// (4.17) Rimon–Koditschek navigation function of a sphere world.
+    Navigation {
+        /// κ
+        kappa: f64,
+        /// Workspace disc.
+        workspace: DiscCfg,
+        /// Disc obstacles.
+        #[serde(default)]
+        obstacles: Vec<DiscCfg>,
+    },
+}
+
+/// `[drive]`
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct DriveCfg {
+    /// raw (u = −k_f ∇U), unit (u = −k_f ∇U/‖∇U‖), search (thesis App. A.2).
+    pub mode: String,
+    /// Gain k_f.
+    pub k_f: f64,
+    /// unit: regularization of ‖∇U‖ near critical points.
+    pub epsilon: Option<f64>,
+    /// search: number of directions tried.
+    pub angles: Option<u32>,
+    /// search: probe distance.
+    pub step: Option<f64>,
+}
+
+/// `[defaults]`: values every robot takes unless it says otherwise.
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotDefaults {
+    /// Mass.
+    pub mass: Option<f64>,
+    /// Damping k.
+    pub damping: Option<f64>,
+    /// point_dynamic, point_kinematic, unicycle.
+    pub model: Option<String>,
+    /// Unicycle forward gain.
+    pub k_p: Option<f64>,
+    /// Unicycle heading gain.
+    pub k_phi: Option<f64>,
+}
+
+/// `[[robots]]`
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotCfg {
+    /// Name (unique).
+    pub name: String,
+    /// Initial position.
+    pub position: [f64; 2],
+    /// Initial velocity.
+    #[serde(default)]
+    pub velocity: [f64; 2],
+    /// Initial heading, radians (unicycles).
+    #[serde(default)]
+    pub heading: f64,
+    /// Mass (else `[defaults]`, else 1).
+    pub mass: Option<f64>,
+    /// Damping (else `[defaults]`, else 0).
+    pub damping: Option<f64>,
+    /// Model (else `[defaults]`, else point_dynamic).
+    pub model: Option<String>,
+    /// Unicycle forward gain.
+    pub k_p: Option<f64>,
+    /// Unicycle heading gain.
+    pub k_phi: Option<f64>,
+}
+
+/// `[formation]`
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct FormationCfg {
+    /// The constraints.
+    pub edges: Vec<EdgeCfg>,
+    /// Largest accepted |‖q_i − q_j‖ − c(0)| at the start.
+    #[serde(default = "default_initial_tolerance")]
+    pub initial_tolerance: f64,
+    /// Declares that the start deliberately violates the constraints.
+    #[serde(default)]
+    pub inconsistent_start: bool,
+}
+
+fn default_initial_tolerance() -> f64 {
+    1e-9
+}
+
+/// One constraint: exactly one of `length`, `ramp`, `knots`.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct EdgeCfg {
+    /// The two robots, by name.
+    pub between: [String; 2],
+    /// Constant length.
+    pub length: Option<f64>,
+    /// Linear ramp.
+    pub ramp: Option<RampCfg>,
+    /// Piecewise-linear knots `[t, c]`.
+    pub knots: Option<Vec<[f64; 2]>>,
+}
+
+/// A linear change of length, (7.5)/(7.9).
+#[derive(Debug, Clone, Copy, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct RampCfg {
+    /// Length before and at `t_start`.
+    pub from: f64,
+    /// Length at and after `t_end`.
+    pub to: f64,
+    /// Start of the ramp (default 0).
+    #[serde(default)]
+    pub t_start: f64,
+    /// End of the ramp.
+    pub t_end: f64,
+}
+
+/// `[methods]`
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct MethodsCfg {
+    /// Method I.
+    pub lagrange: Option<LagrangeCfg>,
+    /// Method II.
+    pub penalty: Option<PenaltyCfg>,
+    /// Method III.
+    pub projection: Option<ProjectionCfg>,
+}
+
+/// `[methods.lagrange]`
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct LagrangeCfg {
+    /// Baumgarte σ.
+    pub sigma: f64,
+    /// Baumgarte β.
+    pub beta: f64,
+    /// Smallest accepted rcond of J M⁻¹ Jᵀ.
+    #[serde(default = "default_rcond_min")]
+    pub rcond_min: f64,
+}
+
+/// A gain given once for every constraint, or one per constraint.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(untagged)]
+pub enum Gains {
+    /// Same gain on every constraint.
+    All(f64),
+    /// One gain per constraint, in edge order.
+    Each(Vec<f64>),
+}
+
+/// `[methods.penalty]`
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PenaltyCfg {
+    /// Spring stiffness K_s.
+    pub k_s: Gains,
+    /// Damping K_d.
+    #[serde(default = "zero_gains")]
+    pub k_d: Gains,
+}
+
+fn zero_gains() -> Gains {
+    Gains::All(0.0)
+}
+
+/// `[methods.projection]`
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProjectionCfg {
+    /// Baumgarte σ.
+    pub sigma: f64,
+    /// Independent coordinates, e.g. ["A.x", "A.y", "B.x"].
+    pub independent: Vec<String>,
+    /// Smallest accepted rcond of J_d.
+    #[serde(default = "default_rcond_min")]
+    pub rcond_min: f64,
+}
+
+/// Default threshold on the reciprocal condition number: a factored matrix that amplifies
+/// errors by more than 10⁵ means the constraint Jacobian is losing rank (chapter 7 case 4 crosses
+/// it just before the robots become collinear, while regular formations stay near 0.2–0.4).
+fn default_rcond_min() -> f64 {
+    1e-5
+}
+
+/// `[limits]`
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct LimitsCfg {
+    /// A state magnitude beyond this is divergence.
+    #[serde(default = "default_divergence")]
+    pub divergence: f64,
+}
+
+impl Default for LimitsCfg {
+    fn default() -> Self {
+        Self { divergence: default_divergence() }
+    }
+}
+
+fn default_divergence() -> f64 {
+    1e6
+}
