@@ -1,7 +1,10 @@
-//! Helpers shared by the end-to-end tests: paths of the repository's configs and of the built
-//! `formation` binary.
+//! Helpers shared by the end-to-end tests.
 
 use std::path::PathBuf;
+
+use formation::scenario::{Form, Scenario};
+use formation_core::method::MethodKind;
+use formation_core::sim::{Outcome, Simulation};
 
 /// Repository root.
 pub fn repo() -> PathBuf {
@@ -11,4 +14,16 @@ pub fn repo() -> PathBuf {
 /// A file under `configs/`.
 pub fn config(name: &str) -> PathBuf {
     repo().join("configs").join(name)
+}
+
+/// Loads `configs/<name>`.
+pub fn scenario(name: &str) -> Scenario {
+    Scenario::load(&config(name)).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Runs a scenario in one process (split form) without writing anything.
+pub fn simulate(sc: &Scenario, kind: MethodKind) -> Outcome {
+    let method = sc.build_method(kind, Form::Split).unwrap_or_else(|e| panic!("{e}"));
+    let mut sim = Simulation::new(sc.problem.clone(), method, &sc.init, sc.sim).expect("valid run");
+    sim.run(|_| {})
 }
