@@ -10,6 +10,7 @@
 
 pub mod field;
 pub mod formation;
+pub mod grid;
 pub mod integrate;
 pub mod linalg;
 pub mod method;

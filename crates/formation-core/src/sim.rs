@@ -5,6 +5,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::grid::TimeGrid;
 use crate::integrate::{Integrator, Stepper};
 use crate::method::{Method, MethodError, RobotInit, RobotKinematics};
 use crate::metrics::{Metrics, MetricsAccumulator, Sample};
@@ -30,10 +31,9 @@ pub struct SimConfig {
 }
 
 impl SimConfig {
-    /// Number of whole steps of size `dt` (the last one may be shorter), not counting the
-    /// extra boundaries inserted at schedule kinks.
-    pub fn steps(&self) -> usize {
-        (((self.t_final - self.t0) / self.dt) - 1e-9).ceil().max(0.0) as usize
+    /// The step grid of this span for a formation with the given kinks.
+    pub fn grid(&self, kinks: &[f64]) -> TimeGrid {
+        TimeGrid::new(self.t0, self.dt, self.t_final, kinks)
     }
 }
 
@@ -129,12 +129,10 @@ pub struct Simulation {
     stepper: Stepper,
     x: Vec<f64>,
     t: f64,
-    /// Index of the next whole step (its end is `t0 + (k + 1) dt`).
-    k: usize,
+    grid: TimeGrid,
     steps: usize,
     kin: Vec<RobotKinematics>,
-    q: Vec<Vec2>,
-    c: Vec<f64>,
+    probe: Probe,
     acc: MetricsAccumulator,
 }
 
@@ -168,19 +166,17 @@ impl Simulation {
         method
             .init_state(&problem, Instant::at(cfg.t0), init, &mut x)
             .map_err(|e| fail(SimCause::Method(e)))?;
-        let m = problem.formation.len();
         Ok(Self {
             stepper: Stepper::new(cfg.integrator, x.len()),
+            grid: cfg.grid(problem.formation.kinks()),
+            probe: Probe::new(&problem),
             problem,
             method,
             cfg,
             x,
             t: cfg.t0,
-            k: 0,
             steps: 0,
             kin: vec![RobotKinematics::default(); n],
-            q: vec![Vec2::zeros(); n],
-            c: vec![0.0; m],
             acc: MetricsAccumulator::new(cfg.target_tolerance),
         })
     }
@@ -207,42 +203,7 @@ impl Simulation {
 
     /// Steps planned, including the extra boundaries at schedule kinks inside the span.
     pub fn planned_steps(&self) -> usize {
-        let extra = self
-            .problem
-            .formation
-            .kinks()
-            .iter()
-            .filter(|&&k| k > self.cfg.t0 && k < self.cfg.t_final && !self.on_grid(k))
-            .count();
-        self.cfg.steps() + extra
-    }
-
-    fn tol(&self) -> f64 {
-        1e-9 * self.cfg.dt
-    }
-
-    fn on_grid(&self, s: f64) -> bool {
-        let r = (s - self.cfg.t0) / self.cfg.dt;
-        (r - r.round()).abs() * self.cfg.dt <= self.tol()
-    }
-
-    /// End of the next (sub-)step: the next grid time, or an earlier kink, snapped to kinks.
-    fn next_end(&self) -> (f64, bool) {
-        let grid = (self.cfg.t0 + (self.k + 1) as f64 * self.cfg.dt).min(self.cfg.t_final);
-        let tol = self.tol();
-        let mut end = grid;
-        let mut whole = true;
-        for &kink in self.problem.formation.kinks() {
-            if kink > self.t + tol && kink <= end + tol {
-                if (kink - grid).abs() <= tol {
-                    end = kink;
-                } else if kink < end {
-                    end = kink;
-                    whole = false;
-                }
-            }
-        }
-        (end, whole)
+        self.cfg.grid(self.problem.formation.kinks()).planned_steps()
     }
 
     /// Measures the current state.
@@ -252,38 +213,16 @@ impl Simulation {
         self.method
             .kinematics(&self.problem, at, &self.x, &mut self.kin)
             .map_err(|e| fail(SimCause::Method(e)))?;
-        let mut centroid = Vec2::zeros();
-        let mut clearance: Option<f64> = None;
-        for (r, k) in self.kin.iter().enumerate() {
-            self.q[r] = k.position;
-            centroid += k.position;
-            if let Some(c) = self.problem.field.clearance(k.position) {
-                if c <= 0.0 {
-                    return Err(fail(SimCause::Collision { robot: r, clearance: c }));
-                }
-                clearance = Some(clearance.map_or(c, |x| x.min(c)));
-            }
-        }
-        centroid /= self.kin.len() as f64;
-        let f = &self.problem.formation;
-        f.residuals(&self.q, at, &mut self.c);
-        Ok(Sample {
-            t: self.t,
-            formation_error: f.formation_error(&self.q, at),
-            residual: self.c.iter().map(|c| c * c).sum::<f64>().sqrt(),
-            centroid_distance: (centroid - self.problem.target).norm(),
-            clearance,
-            rcond: self.method.last_rcond(),
-        })
+        self.probe.measure(&self.problem, at, &self.kin, self.method.last_rcond()).map_err(fail)
     }
 
     /// Takes one (sub-)step. Returns `false` once `t_final` is reached.
     pub fn advance(&mut self) -> Result<bool, SimError> {
-        if self.t >= self.cfg.t_final - self.tol() {
+        let Some((start, end)) = self.grid.next_step() else {
             return Ok(false);
-        }
-        let (end, whole) = self.next_end();
-        let h = end - self.t;
+        };
+        debug_assert_eq!(start, self.t);
+        let h = end - start;
         let (problem, method, acc) = (&self.problem, &mut self.method, &mut self.acc);
         let step = self.steps + 1;
         let t = self.t;
@@ -296,30 +235,13 @@ impl Simulation {
                 r
             })
             .map_err(|e| SimError { step, t, cause: SimCause::Method(e) })?;
-        self.check_state(step, t)?;
+        for r in 0..self.problem.n() {
+            check_slice(r, &self.x[self.method.slice(r)], self.cfg.divergence_limit)
+                .map_err(|cause| SimError { step, t, cause })?;
+        }
         self.t = end;
         self.steps = step;
-        if whole {
-            self.k += 1;
-        }
         Ok(true)
-    }
-
-    fn check_state(&self, step: usize, t: f64) -> Result<(), SimError> {
-        let limit = self.cfg.divergence_limit;
-        for r in 0..self.problem.n() {
-            for &v in &self.x[self.method.slice(r)] {
-                let cause = if !v.is_finite() {
-                    SimCause::NonFinite { robot: r }
-                } else if v.abs() > limit {
-                    SimCause::Divergence { robot: r, value: v.abs(), limit }
-                } else {
-                    continue;
-                };
-                return Err(SimError { step, t, cause });
-            }
-        }
-        Ok(())
     }
 
     /// Runs to `t_final` (or the first failure), calling `observer` for the initial state and
@@ -340,5 +262,65 @@ impl Simulation {
             }
         };
         Outcome { metrics: self.acc.metrics().clone(), steps: self.steps, error }
+    }
+}
+
+/// Checks one robot's state slice for NaN and divergence.
+pub fn check_slice(robot: usize, slice: &[f64], limit: f64) -> Result<(), SimCause> {
+    for &v in slice {
+        if !v.is_finite() {
+            return Err(SimCause::NonFinite { robot });
+        }
+        if v.abs() > limit {
+            return Err(SimCause::Divergence { robot, value: v.abs(), limit });
+        }
+    }
+    Ok(())
+}
+
+/// Measures an instant from the robots' kinematics: formation error, residual, centroid
+/// distance, clearance (a collision is an error). Keeps its own scratch.
+#[derive(Debug, Clone)]
+pub struct Probe {
+    q: Vec<Vec2>,
+    c: Vec<f64>,
+}
+
+impl Probe {
+    /// Scratch for `p`.
+    pub fn new(p: &Problem) -> Self {
+        Self { q: vec![Vec2::zeros(); p.n()], c: vec![0.0; p.formation.len()] }
+    }
+
+    /// The sample of instant `at` (its `t` is `at.t`), with `rcond` as given.
+    pub fn measure(
+        &mut self,
+        p: &Problem,
+        at: Instant,
+        kin: &[RobotKinematics],
+        rcond: Option<f64>,
+    ) -> Result<Sample, SimCause> {
+        let mut centroid = Vec2::zeros();
+        let mut clearance: Option<f64> = None;
+        for (r, k) in kin.iter().enumerate() {
+            self.q[r] = k.position;
+            centroid += k.position;
+            if let Some(c) = p.field.clearance(k.position) {
+                if c <= 0.0 {
+                    return Err(SimCause::Collision { robot: r, clearance: c });
+                }
+                clearance = Some(clearance.map_or(c, |x| x.min(c)));
+            }
+        }
+        centroid /= kin.len() as f64;
+        p.formation.residuals(&self.q, at, &mut self.c);
+        Ok(Sample {
+            t: at.t,
+            formation_error: p.formation.formation_error(&self.q, at),
+            residual: self.c.iter().map(|c| c * c).sum::<f64>().sqrt(),
+            centroid_distance: (centroid - p.target).norm(),
+            clearance,
+            rcond,
+        })
     }
 }

@@ -42,7 +42,13 @@ fn stepping_and_sampling_do_not_allocate() {
                 assert!(sim.advance().unwrap());
             }
             let n = ALLOCATIONS.load(Ordering::SeqCst) - before;
-            assert_eq!(n, 0, "{} ({}) allocated {n} times in 500 steps", kind.name(), if split { "split" } else { "centralized" });
+            assert_eq!(
+                n,
+                0,
+                "{} ({}) allocated {n} times in 500 steps",
+                kind.name(),
+                if split { "split" } else { "centralized" }
+            );
         }
     }
 }

@@ -324,8 +324,12 @@ impl Method for Projection {
         x: &[f64],
         out: &mut [RobotKinematics],
     ) -> Result<(), MethodError> {
+        // Measuring a state is not an evaluation: keep the rcond of the last right-hand side.
+        let rcond = self.rcond;
         self.load(x);
-        self.project(p, at)?;
+        let r = self.project(p, at);
+        self.rcond = rcond;
+        r?;
         for (r, o) in out.iter_mut().enumerate().take(self.n) {
             *o = RobotKinematics {
                 position: self.q[r],

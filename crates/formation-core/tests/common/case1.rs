@@ -54,9 +54,11 @@ pub fn method(p: &Problem, kind: MethodKind, split: bool) -> Box<dyn Method> {
         }
     }
     match kind {
-        MethodKind::Lagrange => {
-            wrap(Lagrange::new(p, LagrangeParams { sigma: 25.0, beta: 10.0, rcond_min: 1e-5 }).unwrap(), split, 3)
-        }
+        MethodKind::Lagrange => wrap(
+            Lagrange::new(p, LagrangeParams { sigma: 25.0, beta: 10.0, rcond_min: 1e-5 }).unwrap(),
+            split,
+            3,
+        ),
         MethodKind::Penalty => {
             wrap(Penalty::new(p, PenaltyParams { k_s: vec![10.0; 3], k_d: vec![0.0; 3] }).unwrap(), split, 3)
         }
