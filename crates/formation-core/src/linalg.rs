@@ -122,9 +122,40 @@ pub fn norm1(a: &[f64], n: usize) -> f64 {
     (0..n).map(|j| (0..n).map(|i| a[i * n + j].abs()).sum::<f64>()).fold(0.0, f64::max)
 }
 
+/// Writes `A⁻¹` (row-major, `n × n`) into `inv`, column by column through `solve` (which
+/// overwrites its argument `e_j` with `A⁻¹ e_j`); `col` has length ≥ `n`.
+pub fn inverse(n: usize, inv: &mut [f64], col: &mut [f64], mut solve: impl FnMut(&mut [f64])) {
+    for j in 0..n {
+        col[..n].fill(0.0);
+        col[j] = 1.0;
+        solve(&mut col[..n]);
+        for (i, v) in col[..n].iter().enumerate() {
+            inv[i * n + j] = *v;
+        }
+    }
+}
+
+/// Exact reciprocal 1-norm condition number `1 / (‖A‖₁ ‖A⁻¹‖₁)` from `‖A‖₁` and `A⁻¹`;
+/// 0 when not finite.
+pub fn rcond_from_inverse(norm_a: f64, inv: &[f64], n: usize) -> f64 {
+    let r = 1.0 / (norm_a * norm1(inv, n));
+    if r.is_finite() {
+        r
+    } else {
+        0.0
+    }
+}
+
+/// `y = A x` for the row-major `rows × cols` matrix `a`.
+#[inline]
+pub fn matvec(a: &[f64], rows: usize, cols: usize, x: &[f64], y: &mut [f64]) {
+    for (i, yi) in y[..rows].iter_mut().enumerate() {
+        *yi = a[i * cols..(i + 1) * cols].iter().zip(&x[..cols]).map(|(a, x)| a * x).sum();
+    }
+}
+
 /// Reciprocal 1-norm condition number `1 / (‖A‖₁ ‖A⁻¹‖₁)`, with `‖A⁻¹‖₁` computed exactly
-/// column by column through `solve` (which overwrites its argument `e_j` with `A⁻¹ e_j`).
-/// Exact for the small systems of this crate; `col` has length ≥ `n`.
+/// column by column through `solve`. `col` has length ≥ `n`.
 pub fn rcond1(norm_a: f64, n: usize, col: &mut [f64], mut solve: impl FnMut(&mut [f64])) -> f64 {
     let mut inv_norm = 0.0_f64;
     for j in 0..n {
@@ -180,6 +211,28 @@ mod tests {
         }
         let mut s = [1.0, 2.0, 2.0, 4.0];
         assert!(lu(&mut s, 2, &mut [0; 2]).is_err());
+    }
+
+    #[test]
+    fn inverse_times_matrix_is_identity_and_rcond_agrees() {
+        let a0 = [4.0, 2.0, 0.6, 2.0, 5.0, 1.0, 0.6, 1.0, 3.0];
+        let mut l = a0;
+        cholesky(&mut l, 3).unwrap();
+        let mut inv = [0.0; 9];
+        inverse(3, &mut inv, &mut [0.0; 3], |b| cholesky_solve(&l, 3, b));
+        for i in 0..3 {
+            for j in 0..3 {
+                let p: f64 = (0..3).map(|k| a0[i * 3 + k] * inv[k * 3 + j]).sum();
+                assert!((p - if i == j { 1.0 } else { 0.0 }).abs() < 1e-14);
+            }
+        }
+        let na = norm1(&a0, 3);
+        let r1 = rcond_from_inverse(na, &inv, 3);
+        let r2 = rcond1(na, 3, &mut [0.0; 3], |b| cholesky_solve(&l, 3, b));
+        assert!((r1 - r2).abs() < 1e-15);
+        let mut y = [0.0; 3];
+        matvec(&a0, 3, 3, &[1.0, 0.0, -1.0], &mut y);
+        assert_eq!(y, [3.4, 1.0, -2.4]);
     }
 
     #[test]

@@ -83,7 +83,13 @@ impl Drive {
                 if !(g.x.is_finite() && g.y.is_finite()) {
                     return Vec2::repeat(f64::NAN);
                 }
-                let norm = g.x.hypot(g.y).hypot(epsilon);
+                let big = g.x.abs().max(g.y.abs()).max(epsilon);
+                // sqrt of the sum of squares, unless squaring could overflow (then hypot).
+                let norm = if big < 1e150 {
+                    (g.x * g.x + g.y * g.y + epsilon * epsilon).sqrt()
+                } else {
+                    g.x.hypot(g.y).hypot(epsilon)
+                };
                 g * (-k_f / norm)
             }
             Drive::Search { k_f, angles, step } => search(field, q, k_f, angles, step),

@@ -25,6 +25,10 @@ pub(crate) fn value(d: Vec2, m: f64) -> f64 {
 /// ∇ r^m = m r^(m−1) e; 0 at r = 0.
 #[inline]
 pub(crate) fn gradient(d: Vec2, m: f64) -> Vec2 {
+    if m == 2.0 {
+        // The common quadratic case, without the root and the power.
+        return d * 2.0;
+    }
     let r = d.norm();
     if r == 0.0 || !r.is_finite() {
         return if r == 0.0 { Vec2::zeros() } else { Vec2::repeat(f64::NAN) };
@@ -38,6 +42,9 @@ pub(crate) fn gradient(d: Vec2, m: f64) -> Vec2 {
 /// or 0 where the limit is infinite (m < 2).
 #[inline]
 pub(crate) fn hessian(d: Vec2, m: f64) -> Mat2 {
+    if m == 2.0 && d.x.is_finite() && d.y.is_finite() {
+        return Mat2::identity() * 2.0;
+    }
     let r = d.norm();
     if r == 0.0 {
         return if m == 2.0 { Mat2::identity() * 2.0 } else { Mat2::zeros() };

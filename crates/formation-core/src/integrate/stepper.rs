@@ -40,28 +40,34 @@ impl Stepper {
         let (s, n) = (tab.stages, y.len());
         debug_assert_eq!(self.stage.len(), n);
         for i in 0..s {
-            for e in 0..n {
-                let mut acc = 0.0;
-                for j in 0..i {
-                    let a = tab.a[i * s + j];
-                    if a != 0.0 {
-                        acc += a * self.k[j * n + e];
+            // stage = y + h Σ_j a_ij k_j, the sum accumulated in j order, element by element.
+            let (done, rest) = self.k.split_at_mut(i * n);
+            self.stage.fill(0.0);
+            for (j, kj) in done.chunks_exact(n).enumerate() {
+                let a = tab.a[i * s + j];
+                if a != 0.0 {
+                    for (acc, kv) in self.stage.iter_mut().zip(kj) {
+                        *acc += a * kv;
                     }
                 }
-                self.stage[e] = y[e] + h * acc;
+            }
+            for (st, yv) in self.stage.iter_mut().zip(y.iter()) {
+                *st = yv + h * *st;
             }
             let at = Instant { t: t + tab.c[i] * h, step_start: t };
-            f(at, &self.stage, &mut self.k[i * n..(i + 1) * n])?;
+            f(at, &self.stage, &mut rest[..n])?;
         }
-        for e in 0..n {
-            let mut acc = 0.0;
-            for j in 0..s {
-                let b = tab.b[j];
-                if b != 0.0 {
-                    acc += b * self.k[j * n + e];
+        self.stage.fill(0.0);
+        for (j, kj) in self.k.chunks_exact(n).enumerate() {
+            let b = tab.b[j];
+            if b != 0.0 {
+                for (acc, kv) in self.stage.iter_mut().zip(kj) {
+                    *acc += b * kv;
                 }
             }
-            y[e] += h * acc;
+        }
+        for (yv, acc) in y.iter_mut().zip(&self.stage) {
+            *yv += h * acc;
         }
         Ok(())
     }

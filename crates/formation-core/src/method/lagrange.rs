@@ -47,7 +47,9 @@ pub struct Lagrange {
     c: Vec<f64>,
     // Shared scratch.
     a: Vec<f64>,
+    a_inv: Vec<f64>,
     b: Vec<f64>,
+    lam: Vec<f64>,
     col: Vec<f64>,
     ev: Vec<EdgeEval>,
     /// Pairs of distinct edges sharing a robot: (edge a, edge b, robot, sign product).
@@ -112,7 +114,9 @@ impl Lagrange {
             jac_dot: vec![0.0; m * 2 * n],
             c: vec![0.0; m],
             a: vec![0.0; m * m],
+            a_inv: vec![0.0; m * m],
             b: vec![0.0; m],
+            lam: vec![0.0; m],
             col: vec![0.0; m],
             ev: vec![EdgeEval::default(); m],
             shared,
@@ -120,7 +124,8 @@ impl Lagrange {
         })
     }
 
-    /// Factors `self.a` (m × m, SPD), checks its conditioning and solves `a λ = b` in place.
+    /// Factors `self.a` (m × m, SPD), checks its conditioning (exactly, from its inverse) and
+    /// sets `λ = a⁻¹ b`.
     fn factor_and_solve(&mut self) -> Result<(), MethodError> {
         let m = self.m;
         let norm = linalg::norm1(&self.a, m);
@@ -130,13 +135,14 @@ impl Lagrange {
             return Err(MethodError::IllConditioned { matrix: "J M⁻¹ Jᵀ", rcond: 0.0, threshold });
         }
         let a = &self.a;
-        let rcond = linalg::rcond1(norm, m, &mut self.col, |x| linalg::cholesky_solve(a, m, x));
+        linalg::inverse(m, &mut self.a_inv, &mut self.col, |x| linalg::cholesky_solve(a, m, x));
+        let rcond = linalg::rcond_from_inverse(norm, &self.a_inv, m);
         self.rcond = Some(rcond);
         if rcond < threshold {
             return Err(MethodError::IllConditioned { matrix: "J M⁻¹ Jᵀ", rcond, threshold });
         }
-        linalg::cholesky_solve(&self.a, m, &mut self.b);
-        for l in &self.b {
+        linalg::matvec(&self.a_inv, m, m, &self.b, &mut self.lam);
+        for l in &self.lam {
             if !l.is_finite() {
                 return Err(MethodError::NonFinite { what: "Lagrange multiplier", robot: None });
             }
@@ -209,7 +215,7 @@ impl Method for Lagrange {
         for c in 0..cols {
             let mut jtl = 0.0;
             for a in 0..m {
-                jtl += self.jac[a * cols + c] * self.b[a];
+                jtl += self.jac[a * cols + c] * self.lam[a];
             }
             let r = c / 2;
             let fc = coord(&self.f, c);
@@ -282,7 +288,7 @@ impl Split for Lagrange {
             *d = Downlink::default();
         }
         for (k, e) in p.formation.edges().iter().enumerate() {
-            let g = self.ev[k].d * (2.0 * self.b[k]);
+            let g = self.ev[k].d * (2.0 * self.lam[k]);
             down[e.i].a[0] += g.x;
             down[e.i].a[1] += g.y;
             down[e.j].a[0] -= g.x;

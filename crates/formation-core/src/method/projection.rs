@@ -52,7 +52,9 @@ pub struct Projection {
     w: Vec<f64>,
     jac: Vec<f64>,
     jd: Vec<f64>,
+    jd_inv: Vec<f64>,
     piv: Vec<usize>,
+    tmp: Vec<f64>,
     s: Vec<f64>,
     eta: Vec<f64>,
     qdot: Vec<f64>,
@@ -135,7 +137,9 @@ impl Projection {
             w: vec![0.0; k],
             jac: vec![0.0; m * 2 * n],
             jd: vec![0.0; m * m],
+            jd_inv: vec![0.0; m * m],
             piv: vec![0; m],
+            tmp: vec![0.0; m],
             s: vec![0.0; 2 * n * k],
             eta: vec![0.0; 2 * n],
             qdot: vec![0.0; 2 * n],
@@ -171,19 +175,20 @@ impl Projection {
             return Err(MethodError::IllConditioned { matrix: "J_d", rcond: 0.0, threshold });
         }
         let (jd, piv, work) = (&self.jd, &self.piv, &mut self.work);
-        let rcond = linalg::rcond1(norm, m, &mut self.col, |b| linalg::lu_solve(jd, m, piv, b, work));
+        linalg::inverse(m, &mut self.jd_inv, &mut self.col, |b| linalg::lu_solve(jd, m, piv, b, work));
+        let rcond = linalg::rcond_from_inverse(norm, &self.jd_inv, m);
         self.rcond = Some(rcond);
         if rcond < threshold {
             return Err(MethodError::IllConditioned { matrix: "J_d", rcond, threshold });
         }
-        // S, column by column.
+        // S: identity rows for the independent coordinates, −J_d⁻¹ J_ind for the dependent ones.
         for (kk, &c) in self.params.independent.iter().enumerate() {
-            for a in 0..m {
-                self.rhs_m[a] = -self.jac[a * cols + c];
-            }
-            linalg::lu_solve(&self.jd, m, &self.piv, &mut self.rhs_m, &mut self.work);
             for (b, &d) in self.dep.iter().enumerate() {
-                self.s[d * k + kk] = self.rhs_m[b];
+                let mut v = 0.0;
+                for a in 0..m {
+                    v -= self.jd_inv[b * m + a] * self.jac[a * cols + c];
+                }
+                self.s[d * k + kk] = v;
             }
             for &i in &self.params.independent {
                 self.s[i * k + kk] = if i == c { 1.0 } else { 0.0 };
@@ -195,10 +200,10 @@ impl Projection {
             let c = (self.q[e.i] - self.q[e.j]).norm_squared() - len.c * len.c;
             self.rhs_m[a] = -(-2.0 * len.c * len.c_dot + sigma * c);
         }
-        linalg::lu_solve(&self.jd, m, &self.piv, &mut self.rhs_m, &mut self.work);
+        linalg::matvec(&self.jd_inv, m, m, &self.rhs_m, &mut self.tmp);
         self.eta.fill(0.0);
         for (b, &d) in self.dep.iter().enumerate() {
-            self.eta[d] = self.rhs_m[b];
+            self.eta[d] = self.tmp[b];
         }
         // q̇ = S w + η.
         for c in 0..cols {
@@ -215,10 +220,10 @@ impl Projection {
             let ev = p.formation.eval_edge(a, self.q[e.i], self.q[e.j], vi, vj, at);
             self.rhs_m[a] = -(ev.jdot_v + sigma * ev.c_dot + ev.c_tt);
         }
-        linalg::lu_solve(&self.jd, m, &self.piv, &mut self.rhs_m, &mut self.work);
+        linalg::matvec(&self.jd_inv, m, m, &self.rhs_m, &mut self.tmp);
         self.gamma.fill(0.0);
         for (b, &d) in self.dep.iter().enumerate() {
-            self.gamma[d] = self.rhs_m[b];
+            self.gamma[d] = self.tmp[b];
         }
         Ok(())
     }
