@@ -24,9 +24,15 @@
 //!   `#[derive(Clone, Copy, Debug, ZeroCopySend)] #[repr(C)]` structs of numbers/arrays.
 //! * Drop every [`Topic`] and the [`Participant`] before `std::process::exit` (which skips
 //!   destructors and would leave resources behind); returning from `main` is fine.
-//! * A launcher must `wait()` for its children: a zombie still holds its node's monitor lock
-//!   and looks alive. After children died, call [`Liveness::cleanup_stale`], and once all
-//!   are gone, [`purge_run_files`].
+//! * A launcher must `wait()` for its children (zombies accumulate otherwise; with iceoryx2
+//!   0.10 a killed, unreaped child is nevertheless already listed as dead, because its node's
+//!   monitor file lock is released when the process exits). After children died, call
+//!   [`Liveness::cleanup_stale`], and once all are gone, [`purge_run_files`].
+//! * Creating a [`Participant`] installs iceoryx2's SIGINT/SIGTERM handler: these signals no
+//!   longer kill the process; waits return [`RecvError::Terminated`] (checked at least every
+//!   liveness interval) and compute loops should poll [`Participant::termination_requested`].
+//! * File descriptors: about 7·N per process for one all-to-all topic (70 at N = 10); raise
+//!   `RLIMIT_NOFILE` for formations beyond ~140 agents.
 //! * iceoryx2 logs go to `tracing` (iceoryx2's `tracing` logger feature is enabled, which
 //!   excludes its default `console` logger: depend on iceoryx2 only through this crate, or
 //!   with `default-features = false`, otherwise the two loggers clash at link time).
@@ -52,8 +58,11 @@
 #![warn(missing_docs)]
 
 pub mod barrier;
+pub mod codec;
+pub mod control;
 pub mod limits;
 pub mod liveness;
+pub mod messages;
 pub mod participant;
 pub mod purge;
 pub mod run_id;
@@ -62,9 +71,11 @@ pub mod wait;
 
 pub use barrier::{Barrier, BarrierError, BarrierMsg, BarrierSetupError};
 pub use limits::Limits;
-pub use liveness::{CheckError, CleanupReport, DeathEvidence, Liveness, LivenessError, NodeInfo, NodeStatus, PeerSet};
+pub use liveness::{
+    CheckError, CleanupReport, DeathEvidence, Liveness, LivenessError, NodeInfo, NodeStatus, PeerSet,
+};
 pub use participant::{JoinError, Participant};
-pub use purge::{purge_run_files, run_files, PurgeError};
+pub use purge::{purge_run_files, purge_stale_runs, run_files, PurgeError};
 pub use run_id::{file_prefix, run_config, service_name, Role, RunId, RunIdError};
 pub use topic::{Flow, OpenError, Payload, PublishError, RecvError, Topic, TopicOptions};
 pub use wait::WaitStrategy;

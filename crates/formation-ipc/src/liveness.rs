@@ -6,9 +6,16 @@
 //! process that exited normally has removed its node. iceoryx2's *blocking* waits never notice
 //! either case, which is why the receive loop of [`Topic`](crate::Topic) checks liveness with
 //! [`Liveness::check`] every few tens of milliseconds.
+//!
+//! [`Node::list`] is not cheap: it reads and deserializes every node's details file (≈0.8 ms for
+//! 10 nodes on the development machine), and every waiting process of an N-agent run lists N
+//! nodes. Between full listings, [`Liveness::check`] therefore only looks at the awaited peers'
+//! processes (`/proc/<pid>/stat`, pids taken from the last listing); a listing is made when one
+//! of them is gone or a zombie, when a peer's pid is not known yet, and at least every
+//! [`Liveness::full_interval`] (default 1 s, which bounds the effect of pid reuse).
 
-use std::collections::HashSet;
-use std::time::Duration;
+use std::collections::{HashMap, HashSet};
+use std::time::{Duration, Instant};
 
 use iceoryx2::config::Config;
 use iceoryx2::node::{NodeCleanupFailure, NodeListFailure, NodeState, NodeView};
@@ -151,7 +158,7 @@ impl PeerSet {
     }
 
     /// Names of the peers still awaited.
-    pub fn awaited(&self) -> impl Iterator<Item = &str> {
+    pub fn awaited(&self) -> impl Iterator<Item = &str> + Clone {
         self.names.iter().zip(&self.awaited).filter(|(_, a)| **a).map(|(n, _)| n.as_str())
     }
 
@@ -168,6 +175,23 @@ pub struct Liveness {
     config: Config,
     name_prefix: String,
     seen: HashSet<String>,
+    pids: HashMap<String, i32>,
+    last_full: Option<Instant>,
+    full_interval: Duration,
+}
+
+/// Default of [`Liveness::full_interval`].
+pub const DEFAULT_FULL_INTERVAL: Duration = Duration::from_secs(1);
+
+/// Whether process `pid` exists and is neither a zombie nor dead (Linux `/proc`).
+fn process_running(pid: i32) -> bool {
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        Ok(stat) => stat
+            .rsplit_once(')')
+            .and_then(|(_, rest)| rest.split_whitespace().next())
+            .is_some_and(|state| state != "Z" && state != "X" && state != "x"),
+        Err(_) => false,
+    }
 }
 
 impl Liveness {
@@ -178,7 +202,26 @@ impl Liveness {
 
     /// Monitor for `run` using an explicit iceoryx2 configuration.
     pub fn with_config(run: &RunId, config: Config) -> Self {
-        Self { run: run.clone(), config, name_prefix: format!("{run}/"), seen: HashSet::new() }
+        Self {
+            run: run.clone(),
+            config,
+            name_prefix: format!("{run}/"),
+            seen: HashSet::new(),
+            pids: HashMap::new(),
+            last_full: None,
+            full_interval: DEFAULT_FULL_INTERVAL,
+        }
+    }
+
+    /// Longest time [`check`](Self::check) relies on the `/proc` fast path without a full
+    /// [`Node::list`]. `Duration::ZERO` makes every check a full listing.
+    pub fn full_interval(&self) -> Duration {
+        self.full_interval
+    }
+
+    /// Sets [`full_interval`](Self::full_interval).
+    pub fn set_full_interval(&mut self, interval: Duration) {
+        self.full_interval = interval;
     }
 
     /// The run being monitored.
@@ -220,14 +263,36 @@ impl Liveness {
         Ok(out)
     }
 
-    /// Refreshes the set of peers seen alive, and fails with [`CheckError::PeerDead`] if any of
-    /// `names` is listed as dead, or was seen alive before (by this monitor) and is no longer
-    /// listed. Peers never seen are assumed not to have started yet.
+    /// Fails with [`CheckError::PeerDead`] if any of `names` is listed as dead, or was seen
+    /// alive before (by this monitor) and is no longer listed. Peers never seen are assumed not
+    /// to have started yet. Uses the `/proc` fast path described in the module docs.
     pub fn check_names<'a, I>(&mut self, names: I) -> Result<(), CheckError>
+    where
+        I: IntoIterator<Item = &'a str> + Clone,
+    {
+        let fresh = self.last_full.is_some_and(|t| t.elapsed() < self.full_interval);
+        // A node of this very process (e.g. in tests) cannot be judged by its pid.
+        let own = std::process::id() as i32;
+        let looks_alive = |n: &str| self.pids.get(n).is_some_and(|&pid| pid != own && process_running(pid));
+        if fresh && names.clone().into_iter().all(looks_alive) {
+            return Ok(());
+        }
+        self.check_names_full(names)
+    }
+
+    /// [`check_names`](Self::check_names) without the fast path: always lists the nodes, and
+    /// records every live node as seen.
+    pub fn check_names_full<'a, I>(&mut self, names: I) -> Result<(), CheckError>
     where
         I: IntoIterator<Item = &'a str>,
     {
         let nodes = self.nodes()?;
+        self.last_full = Some(Instant::now());
+        for n in &nodes {
+            if let (Some(name), Some(pid), NodeStatus::Alive) = (&n.name, n.pid, n.status) {
+                self.pids.insert(name.clone(), pid);
+            }
+        }
         let mut alive: HashSet<&str> = HashSet::new();
         let mut dead: HashSet<&str> = HashSet::new();
         for n in &nodes {
@@ -243,6 +308,9 @@ impl Liveness {
                 }
             }
         }
+        // A positive "dead" verdict is preferred over a vanished peer: when one process dies,
+        // others may exit in reaction (and clean it up) before this check runs.
+        let mut vanished: Option<&str> = None;
         let mut verdict = Ok(());
         for name in names {
             // A restarted peer may leave a dead predecessor of the same name: alive wins.
@@ -253,11 +321,12 @@ impl Liveness {
                 verdict = Err(CheckError::PeerDead { name: name.to_owned(), evidence: DeathEvidence::Dead });
                 break;
             }
-            if self.seen.contains(name) {
-                verdict =
-                    Err(CheckError::PeerDead { name: name.to_owned(), evidence: DeathEvidence::Vanished });
-                break;
+            if vanished.is_none() && self.seen.contains(name) {
+                vanished = Some(name);
             }
+        }
+        if let (Ok(()), Some(name)) = (&verdict, vanished) {
+            verdict = Err(CheckError::PeerDead { name: name.to_owned(), evidence: DeathEvidence::Vanished });
         }
         for name in alive {
             if !self.seen.contains(name) {
@@ -272,7 +341,7 @@ impl Liveness {
         self.check_names(peers.awaited())
     }
 
-    /// Whether every name in `names` is currently listed alive (also records them as seen).
+    /// Whether every name in `names` has been seen alive (fails if one of them died).
     pub fn all_alive<'a, I>(&mut self, names: I) -> Result<bool, CheckError>
     where
         I: IntoIterator<Item = &'a str> + Clone,

@@ -5,7 +5,7 @@
 //! per-domain *global management segment* (`/dev/shm/<prefix>…_node.<version>.global_mgmt`,
 //! 16 bytes holding a node counter), which iceoryx2 0.10 keeps for the lifetime of the domain
 //! and offers no public API to remove. Since every run is its own domain (see
-//! [`run_config`](crate::run_config)), a launcher calls [`purge_run_files`] once all
+//! [`run_config`]), a launcher calls [`purge_run_files`] once all
 //! processes of the run are gone.
 //!
 //! Where iceoryx2 0.10 keeps its files on Linux: shared memory in `/dev/shm/`, everything else
@@ -109,4 +109,26 @@ pub fn purge_run_files(run: &RunId) -> Result<Vec<PathBuf>, PurgeError> {
         }
     }
     Ok(removed)
+}
+
+/// Purges the files of every run whose nodes are all dead (runs that crashed or were killed
+/// before they could clean up): scans `/dev/shm` for this crate's file prefix. Runs with a live
+/// node are left alone. Returns the runs purged.
+pub fn purge_stale_runs() -> Vec<RunId> {
+    let mut runs: Vec<RunId> = Vec::new();
+    let Ok(entries) = std::fs::read_dir(SHM_DIR) else { return runs };
+    let marker = file_prefix(&RunId::new("x").expect("valid id"));
+    let head = marker.trim_end_matches("x.");
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let Some(rest) = name.strip_prefix(head) else { continue };
+        let Some((id, _)) = rest.split_once('.') else { continue };
+        if let Ok(run) = RunId::new(id) {
+            if !runs.contains(&run) {
+                runs.push(run);
+            }
+        }
+    }
+    runs.retain(|run| purge_run_files(run).is_ok_and(|removed| !removed.is_empty()));
+    runs
 }

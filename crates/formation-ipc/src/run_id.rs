@@ -78,11 +78,8 @@ impl RunId {
             .unwrap_or(0);
         let count = COUNTER.fetch_add(1, Ordering::Relaxed);
         // Mix the counter in so that two calls within one clock tick still differ.
-        let suffix = format!(
-            "{:x}-{:x}",
-            std::process::id(),
-            (nanos & 0xffff_ffff_ffff) ^ ((count as u64) << 40)
-        );
+        let suffix =
+            format!("{:x}-{:x}", std::process::id(), (nanos & 0xffff_ffff_ffff) ^ ((count as u64) << 40));
         let room = RUN_ID_MAX_LEN.saturating_sub(suffix.len() + 1);
         let tag: String = tag.chars().take(room).collect();
         if tag.is_empty() {

@@ -224,6 +224,9 @@ pub struct Topic<T: Payload> {
     event: EventFactory<ipc::Service>,
     options: TopicOptions,
     liveness: Liveness,
+    /// Next time a wait checks for SIGINT/SIGTERM even if messages keep arriving (a healthy
+    /// fast loop never waits long enough for the stall-driven liveness check).
+    next_termination_check: Instant,
 }
 
 impl<T: Payload> core::fmt::Debug for Topic<T> {
@@ -293,7 +296,11 @@ fn event_transient(e: &EventOpenOrCreateError) -> bool {
 }
 
 /// Retries `op` while it fails with a transient error, until `timeout`.
-fn retry<R, E>(timeout: Duration, transient: impl Fn(&E) -> bool, mut op: impl FnMut() -> Result<R, E>) -> Result<R, E> {
+fn retry<R, E>(
+    timeout: Duration,
+    transient: impl Fn(&E) -> bool,
+    mut op: impl FnMut() -> Result<R, E>,
+) -> Result<R, E> {
     let start = Instant::now();
     loop {
         match op() {
@@ -380,6 +387,7 @@ impl Participant {
             event,
             options,
             liveness: self.liveness(),
+            next_termination_check: Instant::now(),
         })
     }
 }
@@ -436,8 +444,7 @@ impl<T: Payload> Topic<T> {
 
     /// Takes the next message, if any, without waiting.
     pub fn try_recv(&self) -> Result<Option<T>, RecvError> {
-        let sub =
-            self.subscriber.as_ref().ok_or_else(|| RecvError::NotASubscriber(self.topic.clone()))?;
+        let sub = self.subscriber.as_ref().ok_or_else(|| RecvError::NotASubscriber(self.topic.clone()))?;
         match sub.receive() {
             Ok(Some(sample)) => Ok(Some(*sample.payload())),
             Ok(None) => Ok(None),
@@ -456,12 +463,19 @@ impl<T: Payload> Topic<T> {
     /// Receives messages, handing each to `on_msg`, until `on_msg` returns [`Flow::Done`].
     ///
     /// While no message is available it waits according to the topic's [`WaitStrategy`]; every
-    /// `liveness_interval` (and before giving up) it checks for termination requests and
-    /// whether any peer still awaited in `peers` died, returning [`RecvError::PeerDead`]. Fails
+    /// `liveness_interval` of waiting (and before giving up) it checks for termination requests
+    /// and whether any peer still awaited in `peers` died, returning [`RecvError::PeerDead`].
+    /// Termination requests are also checked at most every `liveness_interval` across calls, so
+    /// a fast, healthy loop still stops on SIGTERM with [`RecvError::Terminated`]. Fails
     /// with [`RecvError::Timeout`] once `deadline` has passed. `on_msg` may update `peers`
     /// (typically [`PeerSet::mark_done`] for the sender) to narrow the liveness check to peers
     /// that still have to deliver.
-    pub fn recv_until<F>(&mut self, deadline: Instant, peers: &mut PeerSet, mut on_msg: F) -> Result<(), RecvError>
+    pub fn recv_until<F>(
+        &mut self,
+        deadline: Instant,
+        peers: &mut PeerSet,
+        mut on_msg: F,
+    ) -> Result<(), RecvError>
     where
         F: FnMut(T, &mut PeerSet) -> Flow,
     {
@@ -470,6 +484,12 @@ impl<T: Payload> Topic<T> {
         }
         let start = Instant::now();
         let interval = self.options.liveness_interval.max(Duration::from_millis(1));
+        if start >= self.next_termination_check {
+            if termination_requested(&self.node) {
+                return Err(RecvError::Terminated);
+            }
+            self.next_termination_check = start + interval;
+        }
         let mut next_check = start + interval;
         let mut idler = Idler::new(self.options.wait);
         loop {
@@ -528,7 +548,12 @@ impl<T: Payload> Topic<T> {
 
     /// Waits for the first message satisfying `pred`, dropping the others. `peers` are the
     /// peers whose liveness matters meanwhile.
-    pub fn recv_matching<P>(&mut self, deadline: Instant, peers: &PeerSet, mut pred: P) -> Result<T, RecvError>
+    pub fn recv_matching<P>(
+        &mut self,
+        deadline: Instant,
+        peers: &PeerSet,
+        mut pred: P,
+    ) -> Result<T, RecvError>
     where
         P: FnMut(&T) -> bool,
     {
@@ -549,21 +574,29 @@ impl<T: Payload> Topic<T> {
     /// Waits until every peer in `peers` is alive and at least `peers.names().len()`
     /// publishers, subscribers and listeners are registered (use a `PeerSet` that includes this
     /// process). After this, a publish reaches every peer's subscriber.
+    ///
+    /// Port counts (cheap shared-memory reads) are polled every 2 ms; nodes are listed only once
+    /// the counts are reached and every `liveness_interval` to notice peers that died.
     pub fn wait_ready(&mut self, peers: &PeerSet, deadline: Instant) -> Result<(), RecvError> {
         let start = Instant::now();
         let want = peers.names().len();
+        let interval = self.options.liveness_interval.max(Duration::from_millis(1));
+        let mut next_check = start;
         loop {
-            if termination_requested(&self.node) {
-                return Err(RecvError::Terminated);
-            }
-            let all_alive = self.liveness.all_alive(peers.names().iter().map(String::as_str))?;
             let (p, s, l) = self.port_counts();
-            let ports_ok = (!self.options.publish || p >= want)
-                && (!self.options.subscribe || (s >= want && l >= want));
-            if all_alive && ports_ok {
-                return Ok(());
-            }
+            let ports_ok =
+                (!self.options.publish || p >= want) && (!self.options.subscribe || (s >= want && l >= want));
             let now = Instant::now();
+            if ports_ok || now >= next_check || now >= deadline {
+                if termination_requested(&self.node) {
+                    return Err(RecvError::Terminated);
+                }
+                let all_alive = self.liveness.all_alive(peers.names().iter().map(String::as_str))?;
+                if all_alive && ports_ok {
+                    return Ok(());
+                }
+                next_check = now + interval;
+            }
             if now >= deadline {
                 let nodes = self.liveness.nodes()?;
                 let awaited = peers

@@ -3,7 +3,7 @@
 //! Measured on the 2-core development machine (see the crate README / `ipc-barrier`): a blocking
 //! wake-up across cores costs ~40 µs, a `sched_yield` poll round trip ~2 µs but keeps a core
 //! busy, and pure spinning collapses as soon as there are more processes than cores. The
-//! default is therefore a bounded poll-then-block.
+//! default ([`WaitStrategy::DEFAULT`]) is therefore a bounded poll-then-block.
 //!
 //! Whatever the strategy, waits are always bounded: blocking waits use a timeout, and every
 //! wait periodically checks the deadline, peer liveness and termination requests.
@@ -20,7 +20,7 @@ use serde::{Deserialize, Serialize};
 /// Deserializable (internally tagged with `kind`, kebab-case), e.g. in TOML:
 ///
 /// ```toml
-/// wait = { kind = "poll-then-block", polls = 50, block = "5ms" }
+/// wait = { kind = "poll-then-block", polls = 20, block = "5ms" }
 /// # or: wait = { kind = "spin", spins = 64 } / { kind = "yield", polls = 1 } / { kind = "block" }
 /// ```
 ///
@@ -68,10 +68,17 @@ fn default_yield_polls() -> u32 {
 }
 
 impl WaitStrategy {
-    /// The strategy chosen by measurement on the development machine (see the crate docs):
-    /// `PollThenBlock { polls: 50, block: 5ms }`.
+    /// The strategy chosen by measurement on the development machine (see the crate README):
+    /// `PollThenBlock { polls: 20, block: 5ms }`.
+    ///
+    /// Pure barrier: 3–5× the rate of `Block`, equal to `Yield` at N=3 and ahead of it at
+    /// N=10; with 100 µs of work per agent and round it stays within ~20 % of `Block` while
+    /// `Yield` falls behind. 20 yield-polls (~2 µs each) cost about one blocking wake-up
+    /// (~40 µs), the classic bound for spinning before blocking; 10–30 measured the same
+    /// within noise. `block` only caps a single wait (a safety net against lost
+    /// notifications); wake-ups normally end waits much earlier.
     pub const DEFAULT: WaitStrategy =
-        WaitStrategy::PollThenBlock { polls: 50, block: Duration::from_millis(5) };
+        WaitStrategy::PollThenBlock { polls: 20, block: Duration::from_millis(5) };
 
     /// Whether this strategy ever blocks on the event listener (and therefore needs senders to
     /// notify).
@@ -90,7 +97,9 @@ impl Default for WaitStrategy {
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum WaitStrategyParseError {
     /// Unknown strategy name.
-    #[error("unknown wait strategy {0:?} (expected spin[:SPINS], yield[:POLLS], ptb[:POLLS[:BLOCK]] or block)")]
+    #[error(
+        "unknown wait strategy {0:?} (expected spin[:SPINS], yield[:POLLS], ptb[:POLLS[:BLOCK]] or block)"
+    )]
     UnknownKind(String),
     /// A numeric parameter did not parse.
     #[error("invalid number {0:?} in wait strategy")]
@@ -136,7 +145,7 @@ impl FromStr for WaitStrategy {
                 max_params(2)?;
                 let (default_polls, default_block) = match WaitStrategy::DEFAULT {
                     WaitStrategy::PollThenBlock { polls, block } => (polls, block),
-                    _ => (50, Duration::from_millis(5)),
+                    _ => (20, Duration::from_millis(5)),
                 };
                 let block = match params.get(1) {
                     None => default_block,
@@ -248,11 +257,11 @@ pub fn parse_duration(s: &str) -> Result<Duration, DurationParseError> {
 /// Formats a duration in the largest unit that represents it exactly.
 pub fn format_duration(d: Duration) -> String {
     let ns = d.as_nanos();
-    if ns % 1_000_000_000 == 0 {
+    if ns.is_multiple_of(1_000_000_000) {
         format!("{}s", ns / 1_000_000_000)
-    } else if ns % 1_000_000 == 0 {
+    } else if ns.is_multiple_of(1_000_000) {
         format!("{}ms", ns / 1_000_000)
-    } else if ns % 1_000 == 0 {
+    } else if ns.is_multiple_of(1_000) {
         format!("{}us", ns / 1_000)
     } else {
         format!("{ns}ns")
@@ -328,7 +337,8 @@ mod tests {
         struct Cfg {
             wait: WaitStrategy,
         }
-        let c: Cfg = toml::from_str(r#"wait = { kind = "poll-then-block", polls = 50, block = "5ms" }"#).unwrap();
+        let c: Cfg =
+            toml::from_str(r#"wait = { kind = "poll-then-block", polls = 50, block = "5ms" }"#).unwrap();
         assert_eq!(c.wait, WaitStrategy::PollThenBlock { polls: 50, block: Duration::from_millis(5) });
         let c: Cfg = toml::from_str(r#"wait = { kind = "spin" }"#).unwrap();
         assert_eq!(c.wait, WaitStrategy::Spin { spins: 64 });

@@ -142,3 +142,54 @@ fn normal_run_leaves_nothing_behind() {
     assert!(left.is_empty(), "files of the run left behind: {left:#?}");
     assert!(formation_ipc::run_files(&run).is_empty());
 }
+
+/// SIGTERM to one agent: it stops gracefully (Terminated, releasing its resources), the others
+/// report it dead (it vanished), all within 2 s, and nothing is left behind.
+#[test]
+fn sigterm_stops_an_agent_gracefully() {
+    let run = RunId::unique("t-term").unwrap();
+    let mut launch = Launch::start(
+        &run,
+        &["--procs", "3", "--rounds", "1000000000", "--grace", "5s", "--round-timeout", "30s"],
+    );
+    let mut ready = 0;
+    launch.wait_for_line(Duration::from_secs(30), |l| {
+        if l.starts_with("READY ") {
+            ready += 1;
+        }
+        ready == AGENTS
+    });
+    std::thread::sleep(Duration::from_millis(200));
+    let victim = 2;
+    let pid = launch.agent_pid(victim);
+    assert_eq!(unsafe { libc::kill(pid, libc::SIGTERM) }, 0, "kill -TERM {pid}");
+    let sent_at = Instant::now();
+    let status = launch.finish(Duration::from_secs(20));
+    assert!(!status.success());
+
+    let victim_result = launch.lines_starting(&format!("RESULT agent={victim} "));
+    assert_eq!(victim_result.len(), 1, "{}", launch.dump());
+    assert_eq!(field(victim_result[0], "status"), Some("terminated"), "{}", victim_result[0]);
+    let victim_name = Role::Agent(victim).node_name(&run);
+    for agent in 0..AGENTS {
+        let (at, exit) = launch
+            .seen
+            .iter()
+            .find(|(_, l)| l.starts_with(&format!("EXIT agent={agent} ")))
+            .unwrap_or_else(|| panic!("no EXIT of agent {agent}:\n{}", launch.dump()));
+        let want = if agent == victim { "14" } else { "11" };
+        assert_eq!(field(exit, "code"), Some(want), "{exit}");
+        assert!(
+            at.duration_since(sent_at) < Duration::from_secs(2),
+            "agent {agent} took {:?}",
+            at.duration_since(sent_at)
+        );
+        if agent != victim {
+            let r = launch.lines_starting(&format!("RESULT agent={agent} "));
+            assert_eq!(field(r[0], "status"), Some("peer-dead"), "{}", r[0]);
+            assert_eq!(field(r[0], "peer"), Some(victim_name.as_str()), "{}", r[0]);
+        }
+    }
+    let left = leftovers_of(&run);
+    assert!(left.is_empty(), "files left behind: {left:#?}");
+}

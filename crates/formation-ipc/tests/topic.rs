@@ -72,7 +72,9 @@ fn publish_receive_timeout_and_vanished_peer() {
     drop(b);
     let mut awaited = coordinator.clone();
     let t0 = Instant::now();
-    let err = ta.recv_until(Instant::now() + Duration::from_secs(5), &mut awaited, |_, _| Flow::Continue).unwrap_err();
+    let err = ta
+        .recv_until(Instant::now() + Duration::from_secs(5), &mut awaited, |_, _| Flow::Continue)
+        .unwrap_err();
     assert_eq!(err, RecvError::PeerDead { name: b_name, evidence: DeathEvidence::Vanished });
     assert!(t0.elapsed() < Duration::from_millis(500), "{:?}", t0.elapsed());
 

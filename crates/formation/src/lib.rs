@@ -4,5 +4,7 @@
 //! tests can drive it in-process.
 
 pub mod output;
+pub mod plot;
 pub mod run;
+pub mod runtime;
 pub mod scenario;

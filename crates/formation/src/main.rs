@@ -5,6 +5,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use formation::run::{execute, human_summary, RunOptions};
+use formation::runtime::{agent, coordinator, launch, logging, RunSpec};
 use formation::scenario::{Form, Scenario, ScenarioError};
 use formation_core::integrate::Integrator;
 use formation_core::method::MethodKind;
@@ -66,12 +67,105 @@ enum Command {
         #[arg(long, value_enum, default_value = "split")]
         form: Form,
     },
+    /// Run a scenario with every robot as its own process (coordinator + one agent per robot).
+    ///
+    /// Starts `formation coordinator` and N × `formation agent` for the scenario's N robots,
+    /// waits on every child and exits with the run's status. Ctrl-C or SIGTERM stops every child.
+    /// Outputs and logs go to --out, or runs/<run id>/: trajectory.csv and summary.json as for
+    /// `formation run` (plus per-agent message counts and wait times), coordinator.log and
+    /// agent-<k>.log (filtered by RUST_LOG, default info).
+    Launch {
+        /// Scenario file.
+        scenario: PathBuf,
+        /// Method (default: the scenario's).
+        #[arg(long, value_enum)]
+        method: Option<MethodArg>,
+        /// Output and log folder (default runs/<run id>/).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[command(flatten)]
+        rt: RuntimeArgs,
+        /// Run id (default: a fresh one from the scenario, method, pid and time).
+        #[arg(long)]
+        run: Option<String>,
+        /// No progress lines.
+        #[arg(long, short)]
+        quiet: bool,
+    },
+    /// One robot of a multi-process run (started by `launch` or scripts/launch.sh).
+    Agent {
+        /// Scenario file (the same one as every other process of the run).
+        scenario: PathBuf,
+        /// Run id shared by the processes of one run.
+        #[arg(long)]
+        run: String,
+        /// Robot index (0-based, scenario order).
+        #[arg(long)]
+        robot: usize,
+        /// Method (default: the scenario's).
+        #[arg(long, value_enum)]
+        method: Option<MethodArg>,
+        /// Folder of agent-<k>.log (default runs/<run id>/).
+        #[arg(long = "log-dir")]
+        log_dir: Option<PathBuf>,
+        #[command(flatten)]
+        rt: RuntimeArgs,
+    },
+    /// The coordinator of a multi-process run (started by `launch` or scripts/launch.sh).
+    Coordinator {
+        /// Scenario file.
+        scenario: PathBuf,
+        /// Run id shared by the processes of one run.
+        #[arg(long)]
+        run: String,
+        /// Method (default: the scenario's).
+        #[arg(long, value_enum)]
+        method: Option<MethodArg>,
+        /// Output folder (trajectory.csv, summary.json, coordinator.log; default runs/<run id>/).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[command(flatten)]
+        rt: RuntimeArgs,
+    },
+    /// Print the number of robots of a scenario (for scripts).
+    Robots {
+        /// Scenario file.
+        scenario: PathBuf,
+    },
     /// Check scenario files and report every problem found, without running them.
     Validate {
         /// Scenario files.
         #[arg(required = true)]
         scenarios: Vec<PathBuf>,
     },
+}
+
+/// Options of every process of a multi-process run.
+#[derive(clap::Args, Debug, Clone)]
+struct RuntimeArgs {
+    /// How a waiting process waits: `ptb:POLLS:BLOCK` (poll POLLS times with sched_yield, then
+    /// block at most BLOCK on the event), `yield:POLLS`, `spin:N`, or `block`.
+    #[arg(long, default_value = "ptb:20:5ms")]
+    wait: formation_ipc::WaitStrategy,
+    /// Seconds without the awaited message before the run is declared stuck.
+    #[arg(long, default_value_t = 10.0)]
+    timeout: f64,
+}
+
+impl RuntimeArgs {
+    fn spec(&self, run: &str, scenario: PathBuf, method: Option<MethodArg>) -> anyhow::Result<RunSpec> {
+        let run = formation_ipc::RunId::new(run).map_err(|e| anyhow::anyhow!("--run {run}: {e}"))?;
+        if !(self.timeout.is_finite() && self.timeout > 0.0) {
+            anyhow::bail!("--timeout {}: give a positive number of seconds", self.timeout);
+        }
+        Ok(RunSpec {
+            run,
+            scenario,
+            method: method.map(Into::into),
+            wait: self.wait,
+            timeout: std::time::Duration::from_secs_f64(self.timeout),
+        })
+    }
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -125,10 +219,27 @@ impl From<IntegratorArg> for Integrator {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    match &cli.command {
+        Command::Agent { scenario, run, robot, method, log_dir, rt } => {
+            return process_role(rt.spec(run, scenario.clone(), *method), |spec| {
+                let dir = log_dir.clone().unwrap_or_else(|| PathBuf::from("runs").join(spec.run.as_str()));
+                logging::to_file(&dir.join(format!("agent-{robot}.log")))?;
+                agent::run(spec, *robot)
+            });
+        }
+        Command::Coordinator { scenario, run, method, out, rt } => {
+            return process_role(rt.spec(run, scenario.clone(), *method), |spec| {
+                let dir = out.clone().unwrap_or_else(|| PathBuf::from("runs").join(spec.run.as_str()));
+                logging::to_file(&dir.join("coordinator.log"))?;
+                coordinator::run(spec, &dir)
+            });
+        }
+        _ => {}
+    }
     tracing_subscriber::fmt()
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn,iceoryx2=error")),
         )
         .with_writer(std::io::stderr)
         .init();
@@ -158,6 +269,73 @@ fn main() -> ExitCode {
                 Err(e) => report(e),
             }
         }
+        Command::Launch { scenario, method, out, rt, run, quiet } => {
+            let run = match run.as_deref().map(formation_ipc::RunId::new).transpose() {
+                Ok(r) => r,
+                Err(e) => return report(anyhow::anyhow!("--run: {e}")),
+            };
+            let opts = launch::LaunchOptions {
+                scenario,
+                method: method.map(Into::into),
+                out,
+                run,
+                wait: rt.wait,
+                timeout: std::time::Duration::from_secs_f64(rt.timeout.max(0.001)),
+                quiet,
+            };
+            match launch::launch(&opts) {
+                Ok(l) => {
+                    if !quiet {
+                        let summary = l.out.join("summary.json");
+                        match std::fs::read_to_string(&summary)
+                            .ok()
+                            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+                        {
+                            Some(s) => {
+                                let m = &s["metrics"];
+                                println!(
+                                    "run {} ({} processes): {} · {} steps in {:.3} s · formation error max {:.3e} · centroid {:.4} from the target",
+                                    l.run,
+                                    s["runtime"]["processes"],
+                                    s["status"].as_str().unwrap_or("?"),
+                                    s["steps"],
+                                    s["wall_time_s"].as_f64().unwrap_or(f64::NAN),
+                                    m["formation_error_max"].as_f64().unwrap_or(f64::NAN),
+                                    m["centroid_distance_final"].as_f64().unwrap_or(f64::NAN),
+                                );
+                                if let Some(e) = s["error"]["message"].as_str() {
+                                    println!("  stopped: {e}");
+                                }
+                            }
+                            None => println!("run {}: no summary was written", l.run),
+                        }
+                        println!(
+                            "results: {}/trajectory.csv, {}/summary.json",
+                            l.out.display(),
+                            l.out.display()
+                        );
+                        println!(
+                            "logs:    {}/coordinator.log, {}/agent-<k>.log",
+                            l.out.display(),
+                            l.out.display()
+                        );
+                    }
+                    ExitCode::from(l.status)
+                }
+                Err(e) => report(e),
+            }
+        }
+        Command::Robots { scenario } => match Scenario::load(&scenario) {
+            Ok(sc) => {
+                println!("{}", sc.problem.n());
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::from(2)
+            }
+        },
+        Command::Agent { .. } | Command::Coordinator { .. } => unreachable!("handled above"),
         Command::Validate { scenarios } => {
             let mut bad = false;
             for s in scenarios {
@@ -191,4 +369,20 @@ fn report(e: anyhow::Error) -> ExitCode {
     }
     eprintln!("error: {e:#}");
     ExitCode::from(1)
+}
+
+/// Runs an agent or coordinator: its log goes to its own file; errors before the log exists go
+/// to stderr (which the launcher appends to the same file).
+fn process_role(spec: anyhow::Result<RunSpec>, f: impl FnOnce(&RunSpec) -> anyhow::Result<u8>) -> ExitCode {
+    let spec = match spec {
+        Ok(s) => s,
+        Err(e) => return report(e),
+    };
+    match f(&spec) {
+        Ok(code) => ExitCode::from(code),
+        Err(e) => {
+            tracing::error!("{e:#}");
+            report(e)
+        }
+    }
 }

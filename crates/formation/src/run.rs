@@ -118,17 +118,31 @@ pub fn execute(opts: &RunOptions) -> Result<RunResult> {
     if let Some(e) = write_err {
         return Err(e);
     }
+    let summary = summary_json(&sc, kind, json!(opts.form), &outcome, wall, &traj_path);
+    write_summary(&out_dir, &summary)?;
+    Ok(RunResult { out_dir, outcome, summary, wall })
+}
+
+/// The `summary.json` of a run: what ran, how it ended, its metrics and every resolved parameter.
+pub fn summary_json(
+    sc: &Scenario,
+    kind: MethodKind,
+    form: serde_json::Value,
+    outcome: &Outcome,
+    wall: Duration,
+    traj_path: &std::path::Path,
+) -> serde_json::Value {
     let stages = sc.sim.integrator.tableau().stages;
     let error = outcome.error.as_ref().map(|e| {
         let robot = e.cause.robot().map(|r| sc.names[r].clone());
         json!({ "step": e.step, "t": e.t, "robot": robot, "cause": e.cause.to_string(), "message": e.to_string() })
     });
-    let summary = json!({
+    json!({
         "scenario": sc.name(),
         "file": sc.path.display().to_string(),
         "scenario_hash": format!("{:016x}", sc.hash),
         "method": kind.name(),
-        "form": opts.form,
+        "form": form,
         "integrator": sc.sim.integrator.name(),
         "dt": sc.sim.dt,
         "t_final": sc.sim.t_final,
@@ -155,9 +169,7 @@ pub fn execute(opts: &RunOptions) -> Result<RunResult> {
                 })),
             },
         },
-    });
-    write_summary(&out_dir, &summary)?;
-    Ok(RunResult { out_dir, outcome, summary, wall })
+    })
 }
 
 /// The short human summary printed after a run.

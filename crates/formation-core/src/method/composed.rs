@@ -13,6 +13,75 @@ pub struct Composed<M> {
     down: Vec<Downlink>,
 }
 
+/// [`Composed`] over a boxed split method (when the method is chosen at run time).
+pub type SplitBox = Composed<Box<dyn Split>>;
+
+impl<M: Split + ?Sized> Split for Box<M> {
+    fn has_coordinator(&self) -> bool {
+        (**self).has_coordinator()
+    }
+    fn uplink(&self, p: &Problem, robot: usize, at: Instant, local: &[f64]) -> Result<Uplink, MethodError> {
+        (**self).uplink(p, robot, at, local)
+    }
+    fn coordinate(
+        &mut self,
+        p: &Problem,
+        at: Instant,
+        up: &[Uplink],
+        down: &mut [Downlink],
+    ) -> Result<(), MethodError> {
+        (**self).coordinate(p, at, up, down)
+    }
+    fn local_rate(
+        &self,
+        p: &Problem,
+        robot: usize,
+        at: Instant,
+        local: &[f64],
+        up: &[Uplink],
+        down: &Downlink,
+        rate: &mut [f64],
+    ) -> Result<(), MethodError> {
+        (**self).local_rate(p, robot, at, local, up, down, rate)
+    }
+}
+
+impl<M: Method + ?Sized> Method for Box<M> {
+    fn kind(&self) -> MethodKind {
+        (**self).kind()
+    }
+    fn state_len(&self) -> usize {
+        (**self).state_len()
+    }
+    fn slice(&self, robot: usize) -> std::ops::Range<usize> {
+        (**self).slice(robot)
+    }
+    fn init_state(
+        &mut self,
+        p: &Problem,
+        at: Instant,
+        init: &[RobotInit],
+        x: &mut [f64],
+    ) -> Result<(), MethodError> {
+        (**self).init_state(p, at, init, x)
+    }
+    fn rhs(&mut self, p: &Problem, at: Instant, x: &[f64], dx: &mut [f64]) -> Result<(), MethodError> {
+        (**self).rhs(p, at, x, dx)
+    }
+    fn kinematics(
+        &mut self,
+        p: &Problem,
+        at: Instant,
+        x: &[f64],
+        out: &mut [RobotKinematics],
+    ) -> Result<(), MethodError> {
+        (**self).kinematics(p, at, x, out)
+    }
+    fn last_rcond(&self) -> Option<f64> {
+        (**self).last_rcond()
+    }
+}
+
 impl<M: Split> Composed<M> {
     /// Wraps `inner` for a problem of `n` robots.
     pub fn new(inner: M, n: usize) -> Self {

@@ -28,7 +28,7 @@ mod penalty;
 mod projection;
 mod unconstrained;
 
-pub use composed::Composed;
+pub use composed::{Composed, SplitBox};
 pub use error::MethodError;
 pub use lagrange::{Lagrange, LagrangeParams};
 pub use penalty::{Penalty, PenaltyParams};

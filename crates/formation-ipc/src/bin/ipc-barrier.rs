@@ -41,6 +41,7 @@ usage: ipc-barrier --procs N --rounds R [--wait STRATEGY] [options]
   --no-notify            do not notify listeners after publishing (only valid with spin/yield)
   --work-us W            CPU work per agent per round before publishing, in microseconds
                          (calibrated by the launcher into a fixed iteration count)
+  --cleanup-only         with --run: remove stale resources and files of that (finished) run, then exit
   --child I              (internal) run as agent I
 ";
 
@@ -59,6 +60,7 @@ struct Args {
     notify: bool,
     work_us: f64,
     work_iters: u64,
+    cleanup_only: bool,
     child: Option<u32>,
 }
 
@@ -77,6 +79,7 @@ fn parse_args() -> Result<Args, String> {
         notify: true,
         work_us: 0.0,
         work_iters: 0,
+        cleanup_only: false,
         child: None,
     };
     let mut it = std::env::args().skip(1);
@@ -95,12 +98,16 @@ fn parse_args() -> Result<Args, String> {
             "--max-time" => a.max_time = dur(val()?)?,
             "--trace-dir" => a.trace_dir = Some(val()?),
             "--no-notify" => a.notify = false,
+            "--cleanup-only" => a.cleanup_only = true,
             "--work-us" => a.work_us = val()?.parse().map_err(|e| format!("--work-us: {e}"))?,
             "--work-iters" => a.work_iters = val()?.parse().map_err(|e| format!("--work-iters: {e}"))?,
             "--child" => a.child = Some(val()?.parse().map_err(|e| format!("--child: {e}"))?),
             "-h" | "--help" => return Err(String::new()),
             other => return Err(format!("unknown argument {other:?}")),
         }
+    }
+    if a.cleanup_only {
+        return if a.run.is_some() { Ok(a) } else { Err("--cleanup-only needs --run".into()) };
     }
     if a.procs < 2 {
         return Err("--procs must be at least 2".into());
@@ -126,6 +133,12 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    if args.cleanup_only {
+        if let Some(run) = &args.run {
+            cleanup(run);
+        }
+        return ExitCode::SUCCESS;
+    }
     match args.child {
         Some(i) => ExitCode::from(child_main(&args, i)),
         None => ExitCode::from(launcher_main(&args)),
@@ -134,8 +147,8 @@ fn main() -> ExitCode {
 
 fn init_logging() {
     // iceoryx2 logs through `tracing`; show warnings and errors on stderr.
-    use iceoryx2::prelude::{set_log_level_from_env_or, LogLevel};
     use formation_ipc::iceoryx2;
+    use iceoryx2::prelude::{set_log_level_from_env_or, LogLevel};
     // Error by default: at Warn every process reports that no iceoryx2 config file exists.
     set_log_level_from_env_or(LogLevel::Error);
     let _ = tracing_subscriber::fmt()
@@ -261,12 +274,17 @@ fn child_main(args: &Args, me: u32) -> u8 {
             Err(e) => return report_error(me, round, &e),
         };
         if msgs.len() != args.procs as usize {
-            out(format_args!("RESULT agent={me} status=protocol round={round} msg=\"{} messages\"", msgs.len()));
+            out(format_args!(
+                "RESULT agent={me} status=protocol round={round} msg=\"{} messages\"",
+                msgs.len()
+            ));
             return code::PROTOCOL;
         }
         for m in &msgs {
             if m.round != round || m.data != expected_data(round, m.sender) {
-                out(format_args!("RESULT agent={me} status=protocol round={round} msg=\"bad message {m:?}\""));
+                out(format_args!(
+                    "RESULT agent={me} status=protocol round={round} msg=\"bad message {m:?}\""
+                ));
                 return code::PROTOCOL;
             }
         }
@@ -299,7 +317,9 @@ fn child_main(args: &Args, me: u32) -> u8 {
 fn report_error(me: u32, round: u64, e: &BarrierError) -> u8 {
     match e {
         BarrierError::Recv(RecvError::PeerDead { name, evidence }) => {
-            out(format_args!("RESULT agent={me} status=peer-dead peer={name} evidence={evidence:?} round={round}"));
+            out(format_args!(
+                "RESULT agent={me} status=peer-dead peer={name} evidence={evidence:?} round={round}"
+            ));
             code::PEER_DEAD
         }
         BarrierError::Recv(RecvError::Timeout { waited, awaited }) => {
@@ -387,7 +407,9 @@ fn print_exit(a: &Agent) {
         Some(s) if s.code().is_some() => {
             out(format_args!("EXIT agent={} pid={} code={}", a.index, a.pid, s.code().unwrap_or(-1)))
         }
-        Some(s) => out(format_args!("EXIT agent={} pid={} signal={}", a.index, a.pid, s.signal().unwrap_or(0))),
+        Some(s) => {
+            out(format_args!("EXIT agent={} pid={} signal={}", a.index, a.pid, s.signal().unwrap_or(0)))
+        }
         None => {}
     }
 }

@@ -59,7 +59,11 @@ impl Launch {
     }
 
     /// Reads lines until one satisfies `pred` (returned) or `timeout` passes (panics).
-    pub fn wait_for_line(&mut self, timeout: Duration, mut pred: impl FnMut(&str) -> bool) -> (Instant, String) {
+    pub fn wait_for_line(
+        &mut self,
+        timeout: Duration,
+        mut pred: impl FnMut(&str) -> bool,
+    ) -> (Instant, String) {
         let deadline = Instant::now() + timeout;
         loop {
             let left = deadline.saturating_duration_since(Instant::now());

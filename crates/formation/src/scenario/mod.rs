@@ -7,8 +7,8 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 
 use formation_core::method::{
-    Composed, Lagrange, LagrangeParams, Method, MethodKind, Penalty, PenaltyParams, Projection,
-    ProjectionParams, RobotInit, Unconstrained,
+    Lagrange, LagrangeParams, Method, MethodKind, Penalty, PenaltyParams, Projection, ProjectionParams,
+    RobotInit, Split, SplitBox, Unconstrained,
 };
 use formation_core::problem::Problem;
 use formation_core::sim::SimConfig;
@@ -147,33 +147,72 @@ impl Scenario {
 
     /// Builds the method, evaluated in the given form.
     pub fn build_method(&self, kind: MethodKind, form: Form) -> Result<Box<dyn Method>, ScenarioError> {
+        Ok(match form {
+            Form::Split => Box::new(SplitBox::new(self.build_split(kind)?, self.problem.n())),
+            Form::Centralized => self.build_centralized(kind)?,
+        })
+    }
+
+    /// Builds the method's split form (what the agents and the coordinator run).
+    pub fn build_split(&self, kind: MethodKind) -> Result<Box<dyn Split>, ScenarioError> {
         self.check_method(kind)?;
         let p = &self.problem;
-        let n = p.n();
-        let wrap = |e: formation_core::method::MethodError| ScenarioError {
+        let wrap = self.method_error(kind);
+        let missing = self.missing_table(kind);
+        Ok(match kind {
+            MethodKind::Free => Box::new(Unconstrained::new(p).map_err(wrap)?),
+            MethodKind::Lagrange => {
+                Box::new(Lagrange::new(p, self.lagrange.ok_or_else(missing)?).map_err(wrap)?)
+            }
+            MethodKind::Penalty => {
+                Box::new(Penalty::new(p, self.penalty.clone().ok_or_else(missing)?).map_err(wrap)?)
+            }
+            MethodKind::Projection => {
+                Box::new(Projection::new(p, self.projection.clone().ok_or_else(missing)?).map_err(wrap)?)
+            }
+        })
+    }
+
+    fn method_error(
+        &self,
+        kind: MethodKind,
+    ) -> impl Fn(formation_core::method::MethodError) -> ScenarioError + '_ {
+        move |e| ScenarioError {
             path: self.path.clone(),
             issues: vec![Issue {
                 field: format!("methods.{}", kind.name()),
                 problem: e.to_string(),
                 fix: "correct the method parameters".into(),
             }],
-        };
-        fn boxed<M: formation_core::method::Split + 'static>(m: M, form: Form, n: usize) -> Box<dyn Method> {
-            match form {
-                Form::Split => Box::new(Composed::new(m, n)),
-                Form::Centralized => Box::new(m),
-            }
         }
+    }
+
+    fn missing_table(&self, kind: MethodKind) -> impl Fn() -> ScenarioError + '_ {
+        move || ScenarioError {
+            path: self.path.clone(),
+            issues: vec![Issue {
+                field: format!("methods.{}", kind.name()),
+                problem: "is missing".into(),
+                fix: format!("add a [methods.{}] table", kind.name()),
+            }],
+        }
+    }
+
+    fn build_centralized(&self, kind: MethodKind) -> Result<Box<dyn Method>, ScenarioError> {
+        self.check_method(kind)?;
+        let p = &self.problem;
+        let wrap = self.method_error(kind);
+        let missing = self.missing_table(kind);
         Ok(match kind {
-            MethodKind::Free => boxed(Unconstrained::new(p).map_err(wrap)?, form, n),
+            MethodKind::Free => Box::new(Unconstrained::new(p).map_err(wrap)?),
             MethodKind::Lagrange => {
-                boxed(Lagrange::new(p, self.lagrange.expect("checked")).map_err(wrap)?, form, n)
+                Box::new(Lagrange::new(p, self.lagrange.ok_or_else(missing)?).map_err(wrap)?)
             }
             MethodKind::Penalty => {
-                boxed(Penalty::new(p, self.penalty.clone().expect("checked")).map_err(wrap)?, form, n)
+                Box::new(Penalty::new(p, self.penalty.clone().ok_or_else(missing)?).map_err(wrap)?)
             }
             MethodKind::Projection => {
-                boxed(Projection::new(p, self.projection.clone().expect("checked")).map_err(wrap)?, form, n)
+                Box::new(Projection::new(p, self.projection.clone().ok_or_else(missing)?).map_err(wrap)?)
             }
         })
     }
