@@ -70,7 +70,9 @@ fn chapter7_every_case_and_method_reaches_the_target_or_fails_clearly() {
                     SimCause::Method(MethodError::IllConditioned { rcond, threshold, .. }) => {
                         assert!(rcond < threshold);
                     }
-                    other => panic!("case 4 {}: expected an ill-conditioning error, got {other}", kind.name()),
+                    other => {
+                        panic!("case 4 {}: expected an ill-conditioning error, got {other}", kind.name())
+                    }
                 }
                 // The rank is lost as the robots become collinear at t = 4 (Method I just before,
                 // Method III on the collinear manifold after it).

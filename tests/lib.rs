@@ -27,3 +27,13 @@ pub fn simulate(sc: &Scenario, kind: MethodKind) -> Outcome {
     let mut sim = Simulation::new(sc.problem.clone(), method, &sc.init, sc.sim).expect("valid run");
     sim.run(|_| {})
 }
+
+/// The built `formation` binary next to this test executable (`target/<profile>/formation`;
+/// `cargo test --workspace` builds it).
+pub fn formation_bin() -> PathBuf {
+    let exe = std::env::current_exe().expect("test executable path");
+    let dir = exe.parent().and_then(|d| d.parent()).expect("target/<profile>/deps");
+    let bin = dir.join("formation");
+    assert!(bin.exists(), "{} is missing: build it first (cargo build --workspace)", bin.display());
+    bin
+}

@@ -36,7 +36,12 @@ fn the_base_scenario_is_valid() {
 
 #[test]
 fn obstacle_must_lie_inside_the_workspace_4_10() {
-    rejects("{ center = [0.0, 0.0], radius = 1.5 }]", "{ center = [5.0, 0.0], radius = 1.5 }]", "field.terms[0]", "(4.10)");
+    rejects(
+        "{ center = [0.0, 0.0], radius = 1.5 }]",
+        "{ center = [5.0, 0.0], radius = 1.5 }]",
+        "field.terms[0]",
+        "(4.10)",
+    );
 }
 
 #[test]
@@ -66,22 +71,42 @@ fn target_must_be_in_free_space() {
 
 #[test]
 fn edges_must_name_existing_robots() {
-    rejects(r#"{ between = ["B", "C"], length = 1.0 }"#, r#"{ between = ["B", "Z"], length = 1.0 }"#, "formation.edges[1].between", "does not exist");
+    rejects(
+        r#"{ between = ["B", "C"], length = 1.0 }"#,
+        r#"{ between = ["B", "Z"], length = 1.0 }"#,
+        "formation.edges[1].between",
+        "does not exist",
+    );
 }
 
 #[test]
 fn edges_must_not_repeat() {
-    rejects(r#"{ between = ["B", "C"], length = 1.0 }"#, r#"{ between = ["B", "A"], length = 1.0 }"#, "formation.edges[1].between", "duplicates");
+    rejects(
+        r#"{ between = ["B", "C"], length = 1.0 }"#,
+        r#"{ between = ["B", "A"], length = 1.0 }"#,
+        "formation.edges[1].between",
+        "duplicates",
+    );
 }
 
 #[test]
 fn lengths_must_be_positive() {
-    rejects(r#"{ between = ["A", "B"], length = 1.0 }"#, r#"{ between = ["A", "B"], length = -1.0 }"#, "formation.edges[0]", "positive");
+    rejects(
+        r#"{ between = ["A", "B"], length = 1.0 }"#,
+        r#"{ between = ["A", "B"], length = -1.0 }"#,
+        "formation.edges[0]",
+        "positive",
+    );
 }
 
 #[test]
 fn initial_lengths_must_match_the_constraints_unless_declared() {
-    rejects(r#"{ between = ["A", "B"], length = 1.0 }"#, r#"{ between = ["A", "B"], length = 1.1 }"#, "formation.edges[0]", "apart");
+    rejects(
+        r#"{ between = ["A", "B"], length = 1.0 }"#,
+        r#"{ between = ["A", "B"], length = 1.1 }"#,
+        "formation.edges[0]",
+        "apart",
+    );
     // Declared deliberately: accepted.
     let text = base()
         .replacen(r#"{ between = ["A", "B"], length = 1.0 }"#, r#"{ between = ["A", "B"], length = 1.1 }"#, 1)
@@ -112,8 +137,18 @@ fn penalty_stiffness_must_be_positive_and_one_per_edge() {
 
 #[test]
 fn projection_needs_2n_minus_m_known_coordinates() {
-    rejects(r#"independent = ["A.x", "A.y", "B.x"]"#, r#"independent = ["A.x", "A.y"]"#, "methods.projection.independent", "2n − m = 3");
-    rejects(r#"independent = ["A.x", "A.y", "B.x"]"#, r#"independent = ["A.x", "A.y", "Q.x"]"#, "methods.projection.independent[2]", "not a coordinate");
+    rejects(
+        r#"independent = ["A.x", "A.y", "B.x"]"#,
+        r#"independent = ["A.x", "A.y"]"#,
+        "methods.projection.independent",
+        "2n − m = 3",
+    );
+    rejects(
+        r#"independent = ["A.x", "A.y", "B.x"]"#,
+        r#"independent = ["A.x", "A.y", "Q.x"]"#,
+        "methods.projection.independent[2]",
+        "not a coordinate",
+    );
 }
 
 #[test]
@@ -126,7 +161,10 @@ fn a_method_without_parameters_is_rejected() {
     let text = base().replacen("method = \"lagrange\"", "method = \"penalty\"", 1);
     let text = text.replacen("[methods.penalty]", "[methods.unused]", 1);
     let err = Scenario::from_str(&text, Path::new("m.toml")).expect_err("must be rejected");
-    assert!(err.to_string().contains("unknown field") || err.to_string().contains("[methods.penalty] is missing"), "{err}");
+    assert!(
+        err.to_string().contains("unknown field") || err.to_string().contains("[methods.penalty] is missing"),
+        "{err}"
+    );
 }
 
 proptest! {

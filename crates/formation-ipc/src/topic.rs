@@ -452,6 +452,15 @@ impl<T: Payload> Topic<T> {
         }
     }
 
+    /// Records every peer awaited in `peers` as seen alive now (after a handshake has shown
+    /// that they started), so that a peer which later dies and is cleaned up before this
+    /// endpoint ever listed it is still reported as [`RecvError::PeerDead`] (vanished) instead
+    /// of looking like one that has not started yet. Fails if one is already dead.
+    pub fn prime_liveness(&mut self, peers: &PeerSet) -> Result<(), RecvError> {
+        self.liveness.check_names_full(peers.awaited())?;
+        Ok(())
+    }
+
     fn check_health(&mut self, peers: &PeerSet) -> Result<(), RecvError> {
         if termination_requested(&self.node) {
             return Err(RecvError::Terminated);

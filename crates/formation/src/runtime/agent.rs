@@ -10,7 +10,7 @@ use formation_core::sim::{check_slice, SimCause};
 use formation_core::Instant;
 use formation_ipc::control::{AgentReport, Control, Hello, Status};
 use formation_ipc::messages::{run_tag, DownMsg, RecMsg, UpMsg, PROTOCOL_VERSION};
-use formation_ipc::{codec, Flow, Participant, PeerSet, RecvError, Role};
+use formation_ipc::{codec, Flow, Liveness, Participant, PeerSet, RecvError, Role};
 use tracing::{debug, error, info, warn};
 
 use super::topics::{send_status, Side, Topics};
@@ -33,8 +33,20 @@ impl From<RecvError> for Stop {
     fn from(e: RecvError) -> Self {
         match e {
             RecvError::Terminated => Stop::Terminated,
-            other => Stop::Peer(other.to_string()),
+            other => Stop::Peer(peer_gone(&other.to_string())),
         }
+    }
+}
+
+/// How often the peers' liveness is checked between steps.
+const LIVENESS_INTERVAL: Duration = Duration::from_millis(50);
+
+/// Says which peer is gone in words: the coordinator, or a neighbour.
+fn peer_gone(e: &str) -> String {
+    if e.contains("/coordinator") {
+        format!("the coordinator is gone ({e})")
+    } else {
+        e.to_string()
     }
 }
 
@@ -84,8 +96,8 @@ pub fn run(spec: &RunSpec, robot: usize) -> Result<u8> {
         }
     }
 
-    let mut agent = Agent::new(spec, &sc, &mut *method, robot, tag);
-    let outcome = agent.integrate(&sc, &mut topics);
+    let mut agent = Agent::new(spec, &sc, &mut *method, robot, tag, participant.liveness());
+    let outcome = agent.integrate(&sc, &mut topics).map_err(|e| agent.root_cause(e));
     let report = agent.report.clone();
     match outcome {
         Ok(()) => {
@@ -218,10 +230,21 @@ struct Agent<'a> {
     coordinator: String,
     report: AgentReport,
     stages: usize,
+    /// Liveness of the peers, checked between steps: when every exchange is quick, no wait
+    /// lasts long enough to check it.
+    liveness: Liveness,
+    next_live: Clock,
 }
 
 impl<'a> Agent<'a> {
-    fn new(spec: &RunSpec, sc: &Scenario, method: &'a mut dyn Split, robot: usize, tag: u64) -> Self {
+    fn new(
+        spec: &RunSpec,
+        sc: &Scenario,
+        method: &'a mut dyn Split,
+        robot: usize,
+        tag: u64,
+        liveness: Liveness,
+    ) -> Self {
         let p = &sc.problem;
         let n = p.n();
         let mut full = vec![0.0; method.state_len()];
@@ -266,6 +289,8 @@ impl<'a> Agent<'a> {
             coordinator,
             report: AgentReport { robot: robot as u32, ..AgentReport::default() },
             stages: sc.sim.integrator.tableau().stages,
+            liveness,
+            next_live: Clock::now(),
         }
     }
 
@@ -281,6 +306,13 @@ impl<'a> Agent<'a> {
 
     fn integrate(&mut self, sc: &Scenario, topics: &mut Topics) -> Result<(), Stop> {
         let p = &sc.problem;
+        // Every peer has started (the handshake is done): from now on one that disappears died.
+        self.liveness
+            .check_names_full(self.peers.awaited())
+            .map_err(|e| Stop::Peer(peer_gone(&e.to_string())))?;
+        topics.up.prime_liveness(&self.peers)?;
+        topics.down.prime_liveness(&self.peers)?;
+        topics.ctl.prime_liveness(&self.peers)?;
         let start = Clock::now();
         let mut grid = sc.sim.grid(p.formation.kinks());
         let mut stepper = Stepper::new(sc.sim.integrator, self.local.len());
@@ -305,6 +337,10 @@ impl<'a> Agent<'a> {
             self.record(topics, step, t1)?;
             self.report.steps = step;
             debug!(step, t = t1, "step done");
+            if Clock::now() >= self.next_live {
+                self.liveness.check(&self.peers).map_err(|e| Stop::Peer(peer_gone(&e.to_string())))?;
+                self.next_live = Clock::now() + LIVENESS_INTERVAL;
+            }
             // The coordinator may have stopped the run (another robot failed).
             while let Some(blob) = topics.ctl.try_recv().map_err(|e| Stop::Peer(e.to_string()))? {
                 if let Ok(Control::Stop { ok, reason }) = codec::from_blob::<Control>(&blob) {
@@ -431,6 +467,20 @@ impl<'a> Agent<'a> {
         self.report.wait_max_s = self.report.wait_max_s.max(w);
         self.method.local_rate(p, me, at, y, &self.up, &down, k).map_err(numerical)?;
         Ok(())
+    }
+
+    /// A neighbour may have gone because the coordinator died first: say so.
+    fn root_cause(&mut self, e: Stop) -> Stop {
+        match e {
+            Stop::Peer(m) if !m.contains("coordinator") => {
+                let coordinator = self.coordinator.clone();
+                match self.liveness.check_names_full([coordinator.as_str()]) {
+                    Err(c) => Stop::Peer(format!("the coordinator is gone ({c}); then: {m}")),
+                    Ok(()) => Stop::Peer(m),
+                }
+            }
+            other => other,
+        }
     }
 
     fn accept(&mut self, m: UpMsg) {

@@ -14,7 +14,7 @@ use formation_core::sim::{Outcome, Probe, SimCause, SimError};
 use formation_core::Instant;
 use formation_ipc::control::{AgentReport, Control, Hello, Status};
 use formation_ipc::messages::{run_tag, DownMsg, RecMsg, PROTOCOL_VERSION};
-use formation_ipc::{codec, Flow, Participant, PeerSet, RecvError, Role};
+use formation_ipc::{codec, Flow, Liveness, Participant, PeerSet, RecvError, Role};
 use serde_json::json;
 use tracing::{debug, error, info, warn};
 
@@ -92,8 +92,19 @@ pub fn run(spec: &RunSpec, out: &Path) -> Result<u8> {
         wait_s: 0.0,
         wait_max_s: 0.0,
         stage_count: 0,
+        liveness: participant.liveness(),
     };
     c.peers.await_all();
+    // Every agent has started (the handshake is done): from now on one that disappears died.
+    let primed = c
+        .liveness
+        .check_names_full(c.peers.awaited())
+        .map_err(|e| e.to_string())
+        .and_then(|()| topics.up.prime_liveness(&c.peers).map_err(|e| e.to_string()))
+        .and_then(|()| topics.rec.prime_liveness(&c.peers).map_err(|e| e.to_string()));
+    if let Err(e) = primed {
+        warn!("an agent is already gone: {e}");
+    }
     let start = Clock::now();
     let end = match c.drive(&mut *method, &mut topics, &mut traj) {
         Ok(()) => End::Completed,
@@ -315,6 +326,7 @@ struct Coordinator<'s, 'b> {
     wait_s: f64,
     wait_max_s: f64,
     stage_count: u64,
+    liveness: Liveness,
 }
 
 impl Coordinator<'_, '_> {
@@ -460,8 +472,27 @@ impl Coordinator<'_, '_> {
                 Ok(()) | Err(RecvError::Timeout { .. }) => {}
                 Err(e) => return Err(self.peer_error(topics, e)),
             }
-            if waited.elapsed() > self.timeout && got.is_empty() {
-                // recv_until returned on its own deadline; the overall inactivity check:
+            // A quick batch returns before the wait checks liveness: check it here.
+            if let Err(e) = self.liveness.check(&self.peers) {
+                let _ = self.drain_status(topics);
+                if let Some(f) = self.failed.take() {
+                    return Err(f);
+                }
+                let robot =
+                    e.to_string().rsplit("agent-").next().and_then(|k| k.split(' ').next()?.parse().ok());
+                let who = robot.map(|r: usize| format!("robot {r} ({}): ", sc.names[r])).unwrap_or_default();
+                let at = format!(
+                    " (last complete step {}, t = {:.6} s)",
+                    self.book.next.saturating_sub(1),
+                    self.acc.metrics().t_final
+                );
+                return Err(End::Peer { robot, message: format!("{who}{e}{at}") });
+            }
+            if got.is_empty() && waited.elapsed() >= self.timeout {
+                return Err(End::Peer {
+                    robot: None,
+                    message: format!("no step record for {:?}", self.timeout),
+                });
             }
         }
         Ok(())

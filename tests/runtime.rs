@@ -1,0 +1,434 @@
+//! The multi-process runtime end to end, every process pinned to two cores (`taskset -c 0,1`):
+//! equality with `formation run`, a 10-robot team, failures, concurrent runs, restart after a
+//! crash, and nothing left behind. Every test bounds its own time and kills what it started.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+use formation_tests::{config, formation_bin};
+
+/// The tests of this file start whole runs and time how fast failures propagate: one at a time.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// Starts `formation <args>` under `taskset -c 0,1`.
+fn start(args: &[&str]) -> Child {
+    Command::new("taskset")
+        .arg("-c")
+        .arg("0,1")
+        .arg(formation_bin())
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("taskset and the formation binary run")
+}
+
+/// Waits for `child` at most `limit`; kills it (and fails) beyond.
+fn finish(mut child: Child, limit: Duration) -> (ExitStatus, String, String) {
+    let t0 = Instant::now();
+    loop {
+        if let Some(s) = child.try_wait().expect("wait") {
+            let out = child.wait_with_output().expect("output");
+            return (
+                s,
+                String::from_utf8_lossy(&out.stdout).into(),
+                String::from_utf8_lossy(&out.stderr).into(),
+            );
+        }
+        if t0.elapsed() > limit {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("process did not finish within {limit:?}");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+fn run_to(args: &[&str], limit: Duration) -> (ExitStatus, String, String) {
+    finish(start(args), limit)
+}
+
+fn csv_rows(path: &Path) -> Vec<Vec<f64>> {
+    std::fs::read_to_string(path)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().unwrap_or(f64::NAN)).collect())
+        .collect()
+}
+
+fn summary(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).expect("summary.json"))
+        .expect("json")
+}
+
+/// Largest position difference between two trajectories (every robot, every step), asserting
+/// they have the same steps.
+fn max_position_difference(a: &Path, b: &Path, robots: usize) -> f64 {
+    let (ra, rb) = (csv_rows(a), csv_rows(b));
+    assert_eq!(ra.len(), rb.len(), "{} and {} have different lengths", a.display(), b.display());
+    let mut worst = 0.0_f64;
+    for (x, y) in ra.iter().zip(&rb) {
+        assert_eq!(x[0], y[0], "times differ");
+        for r in 0..robots {
+            for c in [1 + 4 * r, 2 + 4 * r] {
+                worst = worst.max((x[c] - y[c]).abs());
+            }
+        }
+    }
+    worst
+}
+
+/// Files of the run in /dev/shm and /tmp/iceoryx2 (iceoryx2 prefixes them with the run id).
+fn leftovers(run: &str) -> Vec<PathBuf> {
+    let needle = format!("iox2_fm_{run}.");
+    let mut found = Vec::new();
+    let mut stack = vec![PathBuf::from("/dev/shm"), PathBuf::from("/tmp/iceoryx2")];
+    while let Some(dir) = stack.pop() {
+        let Ok(entries) = std::fs::read_dir(&dir) else { continue };
+        for e in entries.flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if e.file_name().to_string_lossy().starts_with(&needle) {
+                found.push(p);
+            }
+        }
+    }
+    found
+}
+
+/// Processes whose command line mentions `needle`.
+fn processes_with(needle: &str) -> Vec<u32> {
+    let mut pids = Vec::new();
+    for e in std::fs::read_dir("/proc").into_iter().flatten().flatten() {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else { continue };
+        if let Ok(cmd) = std::fs::read(e.path().join("cmdline")) {
+            if String::from_utf8_lossy(&cmd).contains(needle) && pid != std::process::id() {
+                pids.push(pid);
+            }
+        }
+    }
+    pids
+}
+
+fn unique(tag: &str) -> String {
+    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().subsec_nanos();
+    format!("t{tag}-{}-{nanos:x}", std::process::id())
+}
+
+/// A copy of a config with `t_final` changed (so that a run lasts long enough to be killed).
+fn long_scenario(dir: &Path, name: &str, t_final: f64) -> PathBuf {
+    let text = std::fs::read_to_string(config(name)).unwrap();
+    let start = text.find("t_final = ").unwrap();
+    let end = start + text[start..].find('\n').unwrap();
+    let text = format!("{}t_final = {t_final}{}", &text[..start], &text[end..]);
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn three_agents_equal_formation_run_for_every_method_in_cases_1_to_3() {
+    let _serial = serial();
+    let work = tempfile::tempdir().unwrap();
+    for case in 1..=3 {
+        let scenario = config(&format!("ch7-case{case}.toml"));
+        let s = scenario.to_str().unwrap();
+        for method in ["lagrange", "penalty", "projection"] {
+            let mp = work.path().join(format!("mp-{case}-{method}"));
+            let sp = work.path().join(format!("sp-{case}-{method}"));
+            let run = unique(&format!("eq{case}{}", &method[..1]));
+            let (st, out, err) = run_to(
+                &["launch", s, "--method", method, "--out", mp.to_str().unwrap(), "--run", &run],
+                Duration::from_secs(60),
+            );
+            assert!(st.success(), "case {case} {method}: {st}\n{out}\n{err}");
+            let (st, _, err) = run_to(
+                &["run", s, "--method", method, "-q", "--out", sp.to_str().unwrap()],
+                Duration::from_secs(60),
+            );
+            assert!(st.success(), "{err}");
+            let d = max_position_difference(&mp.join("trajectory.csv"), &sp.join("trajectory.csv"), 3);
+            println!(
+                "case {case} {method:<10}: max position difference multi-process vs formation run {d:.3e}"
+            );
+            assert!(d <= 1e-12, "case {case} {method}: {d:e}");
+            let sm = summary(&mp);
+            assert_eq!(sm["status"], "completed");
+            assert_eq!(sm["runtime"]["processes"], 4);
+            assert_eq!(sm["runtime"]["agents"].as_array().unwrap().len(), 3);
+            assert!(sm["runtime"]["agents"][0]["sent"].as_u64().unwrap() > 0);
+            assert_eq!(sm["metrics"], summary(&sp)["metrics"], "the same metrics, to the bit");
+            for log in ["coordinator.log", "agent-0.log", "agent-1.log", "agent-2.log"] {
+                let text = std::fs::read_to_string(mp.join(log)).unwrap_or_else(|_| panic!("{log} missing"));
+                assert!(text.contains("INFO"), "{log} has no lifecycle lines");
+            }
+            assert!(leftovers(&run).is_empty(), "leftovers of {run}: {:?}", leftovers(&run));
+            assert!(processes_with(&run).is_empty(), "processes of {run} outlive the launcher");
+        }
+    }
+}
+
+#[test]
+fn ten_robots_run_to_the_end_under_penalty_and_projection() {
+    let _serial = serial();
+    let work = tempfile::tempdir().unwrap();
+    let s = config("strip10.toml");
+    for method in ["penalty", "projection"] {
+        let mp = work.path().join(method);
+        let (st, out, err) = run_to(
+            &["launch", s.to_str().unwrap(), "--method", method, "--out", mp.to_str().unwrap()],
+            Duration::from_secs(120),
+        );
+        assert!(st.success(), "{method}: {st}\n{out}\n{err}");
+        let sm = summary(&mp);
+        assert_eq!(sm["status"], "completed", "{method}");
+        assert_eq!(sm["runtime"]["processes"], 11);
+        assert_eq!(sm["steps"], 12_000);
+        let sp = work.path().join(format!("sp-{method}"));
+        let (st, _, _) = run_to(
+            &["run", s.to_str().unwrap(), "--method", method, "-q", "--out", sp.to_str().unwrap()],
+            Duration::from_secs(60),
+        );
+        assert!(st.success());
+        let d = max_position_difference(&mp.join("trajectory.csv"), &sp.join("trajectory.csv"), 10);
+        println!("strip10 {method}: {} s wall, max difference to formation run {d:.3e}", sm["wall_time_s"]);
+        assert!(d <= 1e-12);
+    }
+}
+
+#[test]
+fn a_killed_agent_stops_everyone_within_two_seconds_and_keeps_the_trajectory() {
+    let _serial = serial();
+    let work = tempfile::tempdir().unwrap();
+    for method in ["penalty", "lagrange"] {
+        let scenario = long_scenario(work.path(), "ch7-case1.toml", 200.0);
+        let out = work.path().join(format!("kill-{method}"));
+        let run = unique(&format!("k{}", &method[..1]));
+        let launcher = start(&[
+            "launch",
+            scenario.to_str().unwrap(),
+            "--method",
+            method,
+            "--out",
+            out.to_str().unwrap(),
+            "--run",
+            &run,
+        ]);
+        // Let it get going, then SIGKILL robot 1.
+        std::thread::sleep(Duration::from_millis(1500));
+        let agent = processes_with(&format!("--robot\u{0}1\u{0}")).into_iter().find(|&p| {
+            String::from_utf8_lossy(&std::fs::read(format!("/proc/{p}/cmdline")).unwrap_or_default())
+                .contains(&run)
+        });
+        let agent = agent.expect("agent 1 is running");
+        let killed = Instant::now();
+        unsafe { libc::kill(agent as i32, libc::SIGKILL) };
+        let (st, _, err) = finish(launcher, Duration::from_secs(20));
+        let took = killed.elapsed();
+        assert!(!st.success(), "the launch must fail");
+        // The coordinator and the other agents exited on their own within 2 s (the launcher
+        // would only step in after 3 s).
+        assert!(took < Duration::from_millis(2900), "{method}: the run took {took:?} to stop");
+        let log = std::fs::read_to_string(out.join("coordinator.log")).unwrap();
+        assert!(
+            log.contains("robot 1 (B)") && log.contains("step"),
+            "{method}: coordinator log:\n{log}\n{err}"
+        );
+        let sm = summary(&out);
+        assert_eq!(sm["status"], "failed");
+        assert_eq!(sm["error"]["robot"], "B");
+        let rows = csv_rows(&out.join("trajectory.csv"));
+        assert!(rows.len() > 100, "the trajectory up to the failure is kept ({} rows)", rows.len());
+        assert_eq!(rows.len() as u64, sm["steps"].as_u64().unwrap() + 1);
+        for k in [0, 2] {
+            let text = std::fs::read_to_string(out.join(format!("agent-{k}.log"))).unwrap();
+            assert!(
+                text.contains("ERROR") || text.contains("WARN"),
+                "agent {k} says why it stopped:\n{text}"
+            );
+        }
+        assert!(processes_with(&run).is_empty(), "no process of {run} survives");
+        println!("{method}: everyone stopped {took:?} after the SIGKILL");
+    }
+}
+
+#[test]
+fn a_killed_coordinator_stops_every_agent_within_two_seconds() {
+    let _serial = serial();
+    let work = tempfile::tempdir().unwrap();
+    for method in ["penalty", "projection"] {
+        let scenario = long_scenario(work.path(), "ch7-case1.toml", 200.0);
+        let out = work.path().join(format!("kc-{method}"));
+        let run = unique(&format!("c{}", &method[..1]));
+        let launcher = start(&[
+            "launch",
+            scenario.to_str().unwrap(),
+            "--method",
+            method,
+            "--out",
+            out.to_str().unwrap(),
+            "--run",
+            &run,
+        ]);
+        std::thread::sleep(Duration::from_millis(1500));
+        let coord = processes_with("coordinator").into_iter().find(|&p| {
+            String::from_utf8_lossy(&std::fs::read(format!("/proc/{p}/cmdline")).unwrap_or_default())
+                .contains(&run)
+        });
+        let killed = Instant::now();
+        unsafe { libc::kill(coord.expect("coordinator is running") as i32, libc::SIGKILL) };
+        let (st, _, _) = finish(launcher, Duration::from_secs(20));
+        let took = killed.elapsed();
+        assert!(!st.success());
+        let logs: Vec<String> = (0..3)
+            .map(|k| std::fs::read_to_string(out.join(format!("agent-{k}.log"))).unwrap_or_default())
+            .collect();
+        assert!(
+            took < Duration::from_millis(2900),
+            "{method}: agents took {took:?}; logs:\n{}",
+            logs.join("\n")
+        );
+        for k in 0..3 {
+            let text = std::fs::read_to_string(out.join(format!("agent-{k}.log"))).unwrap();
+            assert!(text.contains("coordinator"), "agent {k} names the coordinator:\n{text}");
+        }
+        assert!(processes_with(&run).is_empty());
+        // A run right after the crash starts normally, and the crashed run's files are gone.
+        let out2 = work.path().join(format!("after-{method}"));
+        let (st, o, e) = run_to(
+            &[
+                "launch",
+                config("ch7-case1.toml").to_str().unwrap(),
+                "--method",
+                method,
+                "--out",
+                out2.to_str().unwrap(),
+            ],
+            Duration::from_secs(60),
+        );
+        assert!(st.success(), "restart after a crash: {o}\n{e}");
+        assert!(leftovers(&run).is_empty(), "the crashed run's files were cleaned: {:?}", leftovers(&run));
+    }
+}
+
+#[test]
+fn two_launches_at_once_are_both_correct() {
+    let _serial = serial();
+    let work = tempfile::tempdir().unwrap();
+    let s = config("ch7-case2.toml");
+    let a = work.path().join("a");
+    let b = work.path().join("b");
+    let la = start(&["launch", s.to_str().unwrap(), "--method", "projection", "--out", a.to_str().unwrap()]);
+    let lb = start(&["launch", s.to_str().unwrap(), "--method", "projection", "--out", b.to_str().unwrap()]);
+    let (sa, _, ea) = finish(la, Duration::from_secs(90));
+    let (sb, _, eb) = finish(lb, Duration::from_secs(90));
+    assert!(sa.success() && sb.success(), "{ea}\n{eb}");
+    let sp = work.path().join("sp");
+    let (st, _, _) = run_to(
+        &["run", s.to_str().unwrap(), "--method", "projection", "-q", "--out", sp.to_str().unwrap()],
+        Duration::from_secs(60),
+    );
+    assert!(st.success());
+    for d in [&a, &b] {
+        assert_eq!(max_position_difference(&d.join("trajectory.csv"), &sp.join("trajectory.csv"), 3), 0.0);
+    }
+}
+
+#[test]
+fn sigterm_on_the_launcher_stops_every_child() {
+    let _serial = serial();
+    let work = tempfile::tempdir().unwrap();
+    let scenario = long_scenario(work.path(), "ch7-case1.toml", 200.0);
+    let out = work.path().join("term");
+    let run = unique("term");
+    let launcher = start(&[
+        "launch",
+        scenario.to_str().unwrap(),
+        "--method",
+        "penalty",
+        "--out",
+        out.to_str().unwrap(),
+        "--run",
+        &run,
+    ]);
+    std::thread::sleep(Duration::from_millis(1200));
+    assert_eq!(processes_with(&run).len(), 5, "launcher (via taskset) + coordinator + 3 agents");
+    unsafe { libc::kill(launcher.id() as i32, libc::SIGTERM) };
+    let (st, _, _) = finish(launcher, Duration::from_secs(10));
+    assert_eq!(st.code(), Some(130));
+    assert!(processes_with(&run).is_empty(), "no child survives");
+    assert!(leftovers(&run).is_empty());
+    assert_eq!(summary(&out)["status"], "terminated");
+}
+
+#[test]
+fn a_diverging_agent_stops_the_run_naming_the_robot() {
+    let _serial = serial();
+    let work = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(config("ch7-case1.toml")).unwrap() + "\n[limits]\ndivergence = 11.9\n";
+    let scenario = work.path().join("diverge.toml");
+    std::fs::write(&scenario, text).unwrap();
+    // Robot B starts at y = 12 > 11.9: its first step "diverges".
+    let out = work.path().join("d");
+    let (st, _, err) = run_to(
+        &["launch", scenario.to_str().unwrap(), "--method", "penalty", "--out", out.to_str().unwrap()],
+        Duration::from_secs(30),
+    );
+    assert!(!st.success(), "{err}");
+    let sm = summary(&out);
+    assert_eq!(sm["status"], "failed");
+    assert_eq!(sm["error"]["robot"], "B", "{sm}");
+    assert!(sm["error"]["cause"].as_str().unwrap().contains("diverged"), "{sm}");
+}
+
+#[test]
+fn the_handshake_refuses_a_mismatched_scenario_and_a_duplicate_robot() {
+    let _serial = serial();
+    let work = tempfile::tempdir().unwrap();
+    let a = config("ch7-case1.toml");
+    let other = work.path().join("other.toml");
+    std::fs::write(&other, std::fs::read_to_string(&a).unwrap().replace("k_s = 10.0", "k_s = 11.0")).unwrap();
+    for (label, robots) in
+        [("hash", vec![(0, &other), (1, &a), (2, &a)]), ("dup", vec![(0, &a), (0, &a), (2, &a)])]
+    {
+        let run = unique(label);
+        let out = work.path().join(label);
+        let common = ["--run", run.as_str(), "--method", "penalty", "--timeout", "5"];
+        let mut args = vec!["coordinator", a.to_str().unwrap(), "--out", out.to_str().unwrap()];
+        args.extend(common);
+        let coord = start(&args);
+        let agents: Vec<Child> = robots
+            .iter()
+            .map(|(k, s)| {
+                let k = k.to_string();
+                let mut args = vec![
+                    "agent",
+                    s.to_str().unwrap(),
+                    "--robot",
+                    k.as_str(),
+                    "--log-dir",
+                    out.to_str().unwrap(),
+                ];
+                args.extend(common);
+                start(&args)
+            })
+            .collect();
+        let (st, _, _) = finish(coord, Duration::from_secs(40));
+        assert_eq!(st.code(), Some(2), "{label}: the coordinator refuses");
+        for a in agents {
+            let (st, _, _) = finish(a, Duration::from_secs(40));
+            assert!(!st.success());
+        }
+        let log = std::fs::read_to_string(out.join("coordinator.log")).unwrap();
+        let expected = if label == "hash" { "another scenario" } else { "already run by pid" };
+        assert!(log.contains(expected) && log.contains("agent for robot 0"), "{label}: {log}");
+        let _ = std::fs::remove_dir_all(&out);
+    }
+}
