@@ -127,6 +127,15 @@ enum Command {
         #[command(flatten)]
         rt: RuntimeArgs,
     },
+    /// Remove the shared-memory files iceoryx2 keeps of finished or crashed runs.
+    ///
+    /// `formation launch` does this itself; use it after scripts/launch.sh or a crash. Runs with
+    /// a live process are never touched.
+    Purge {
+        /// The run to clean up (default: every run whose processes are all dead).
+        #[arg(long)]
+        run: Option<String>,
+    },
     /// Print the number of robots of a scenario (for scripts).
     Robots {
         /// Scenario file.
@@ -325,6 +334,22 @@ fn main() -> ExitCode {
                 Err(e) => report(e),
             }
         }
+        Command::Purge { run } => match run {
+            Some(r) => match formation_ipc::RunId::new(&r).map_err(anyhow::Error::from).and_then(|id| {
+                formation_ipc::purge_run_files(&id).map_err(anyhow::Error::from)
+            }) {
+                Ok(files) => {
+                    println!("run {r}: removed {} file(s)", files.len());
+                    ExitCode::SUCCESS
+                }
+                Err(e) => report(e.context(format!("--run {r}"))),
+            },
+            None => {
+                let runs = formation_ipc::purge_stale_runs();
+                println!("cleaned {} stale run(s){}", runs.len(), if runs.is_empty() { String::new() } else { format!(": {}", runs.iter().map(|r| r.as_str()).collect::<Vec<_>>().join(", ")) });
+                ExitCode::SUCCESS
+            }
+        },
         Command::Robots { scenario } => match Scenario::load(&scenario) {
             Ok(sc) => {
                 println!("{}", sc.problem.n());

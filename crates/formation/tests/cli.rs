@@ -20,7 +20,9 @@ fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
     let mut lines = text.lines();
     let header = lines.next().expect("header").split(',').map(String::from).collect();
     let rows = lines
-        .map(|l| l.split(',').map(|v| if v.is_empty() { f64::NAN } else { v.parse().expect("number") }).collect())
+        .map(|l| {
+            l.split(',').map(|v| if v.is_empty() { f64::NAN } else { v.parse().expect("number") }).collect()
+        })
         .collect();
     (header, rows)
 }
@@ -28,7 +30,8 @@ fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
 #[test]
 fn run_writes_trajectory_and_summary() {
     let dir = tempfile::tempdir().unwrap();
-    let out = run(&["run", config("ch7-case1.toml").to_str().unwrap(), "--out", dir.path().to_str().unwrap()]);
+    let out =
+        run(&["run", config("ch7-case1.toml").to_str().unwrap(), "--out", dir.path().to_str().unwrap()]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(stdout.contains("formation error") && stdout.contains("reached"), "{stdout}");
@@ -59,7 +62,17 @@ fn split_and_centralized_forms_give_the_same_trajectory() {
         let b = tempfile::tempdir().unwrap();
         let c = config("ch7-case1.toml");
         for (dir, form) in [(&a, "split"), (&b, "centralized")] {
-            let out = run(&["run", c.to_str().unwrap(), "--method", method, "--form", form, "-q", "--out", dir.path().to_str().unwrap()]);
+            let out = run(&[
+                "run",
+                c.to_str().unwrap(),
+                "--method",
+                method,
+                "--form",
+                form,
+                "-q",
+                "--out",
+                dir.path().to_str().unwrap(),
+            ]);
             assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
         }
         let (_, ra) = read_csv(&a.path().join("trajectory.csv"));
@@ -91,7 +104,13 @@ fn an_invalid_scenario_exits_2_naming_file_field_and_fix() {
 #[test]
 fn chapter7_case4_lagrange_exits_3_with_the_singularity_and_keeps_the_trajectory() {
     let dir = tempfile::tempdir().unwrap();
-    let out = run(&["run", config("ch7-case4.toml").to_str().unwrap(), "-q", "--out", dir.path().to_str().unwrap()]);
+    let out = run(&[
+        "run",
+        config("ch7-case4.toml").to_str().unwrap(),
+        "-q",
+        "--out",
+        dir.path().to_str().unwrap(),
+    ]);
     assert_eq!(out.status.code(), Some(3));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("J M⁻¹ Jᵀ") && err.contains("ill-conditioned"), "{err}");
@@ -121,7 +140,16 @@ fn help_teaches() {
     assert!(h.contains("run") && h.contains("validate") && h.contains("Exit status"), "{h}");
     let out = run(&["run", "--help"]);
     let h = String::from_utf8_lossy(&out.stdout);
-    for w in ["trajectory.csv", "summary.json", "--method", "--integrator", "--dt", "--t-final", "--out", "lagrange"] {
+    for w in [
+        "trajectory.csv",
+        "summary.json",
+        "--method",
+        "--integrator",
+        "--dt",
+        "--t-final",
+        "--out",
+        "lagrange",
+    ] {
         assert!(h.contains(w), "run --help lacks {w}: {h}");
     }
 }

@@ -1,0 +1,39 @@
+//! Figures of a run: the workspace with the robots' paths over the potential's contour lines,
+//! and line plots of time series (formation error, condition numbers, …).
+//!
+//! Every figure is written twice from one drawing: `<stem>.svg` (text as `<text>`) and
+//! `<stem>.png` (text rasterised with the DejaVu Sans font embedded in the binary, so nothing
+//! is looked up on the system at run time). The PNG is drawn at twice its size and averaged
+//! down, which anti-aliases lines, fills and text.
+//!
+//! The functions are pure functions of their inputs: bad data (NaN, infinities, empty or
+//! constant series, a single point, huge ranges) is skipped or padded, never a panic.
+
+mod axis;
+mod clip;
+mod color;
+mod contour;
+mod font;
+mod frame;
+mod legend;
+mod lines;
+mod render;
+mod stroke;
+mod trajectory;
+mod workspace;
+
+pub use color::{robot_color, Rgb};
+pub use lines::{lines, LinePlot};
+pub use trajectory::{read_trajectory, Trajectory};
+pub use workspace::{workspace, Obstacle, WorkspacePlot};
+
+/// One labelled curve: `(x, y)` points joined in order, in one colour.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Series {
+    /// Legend text.
+    pub label: String,
+    /// Line colour.
+    pub color: Rgb,
+    /// The points; non-finite ones break the line.
+    pub points: Vec<(f64, f64)>,
+}

@@ -1,0 +1,426 @@
+//! The plotting module: files written, their sizes and contents, degenerate data, and reading
+//! back `trajectory.csv`.
+
+use std::path::{Path, PathBuf};
+
+use formation::output::TrajectoryWriter;
+use formation::plot::{
+    lines, read_trajectory, robot_color, workspace, LinePlot, Obstacle, Rgb, Series, WorkspacePlot,
+};
+use formation_core::method::RobotKinematics;
+use formation_core::Vec2;
+
+/// Width and height from a PNG's signature and IHDR chunk.
+fn png_size(path: &Path) -> (u32, u32) {
+    let b = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    assert!(b.len() > 24, "{} is too short", path.display());
+    assert_eq!(&b[..8], b"\x89PNG\r\n\x1a\n", "{} is no PNG", path.display());
+    assert_eq!(&b[12..16], b"IHDR");
+    let be = |i: usize| u32::from_be_bytes([b[i], b[i + 1], b[i + 2], b[i + 3]]);
+    (be(16), be(20))
+}
+
+fn svg(path: &Path) -> String {
+    std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// SVG colour string of an `Rgb`, as plotters writes it.
+fn hex(c: Rgb) -> String {
+    format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2)
+}
+
+/// The `<polyline>` elements of an SVG: (stroke, number of points).
+fn polylines(svg: &str) -> Vec<(String, usize)> {
+    svg.lines()
+        .filter(|l| l.starts_with("<polyline"))
+        .map(|l| {
+            let attr = |name: &str| {
+                let key = format!(" {name}=\"");
+                let i = l.find(&key).map(|i| i + key.len()).unwrap_or(l.len());
+                l[i..].split('"').next().unwrap_or("").to_string()
+            };
+            (attr("stroke"), attr("points").split_whitespace().count())
+        })
+        .collect()
+}
+
+/// Three robots circling towards the origin.
+fn robot_paths() -> Vec<Series> {
+    (0..3)
+        .map(|k| {
+            let a0 = k as f64 * 2.1;
+            Series {
+                label: format!("robot {}", ["A", "B", "C"][k]),
+                color: robot_color(k),
+                points: (0..200)
+                    .map(|i| {
+                        let s = i as f64 / 199.0;
+                        let (r, a) = (4.0 * (1.0 - 0.8 * s), a0 + 2.0 * s);
+                        (r * a.cos(), r * a.sin())
+                    })
+                    .collect(),
+            }
+        })
+        .collect()
+}
+
+fn quadratic(x: f64, y: f64) -> f64 {
+    x * x + 2.0 * y * y
+}
+
+fn demo<'a>(
+    paths: &'a [Series],
+    obstacles: &'a [Obstacle],
+    snaps: &'a [Vec<[f64; 2]>],
+    contours: Option<&'a dyn Fn(f64, f64) -> f64>,
+) -> WorkspacePlot<'a> {
+    WorkspacePlot {
+        title: "Quadratic well test",
+        bounds: ([-5.0, 5.0], [-5.0, 5.0]),
+        obstacles,
+        workspace_disc: Some(([0.0, 0.0], 4.8)),
+        target: Some([0.0, 0.0]),
+        contours,
+        paths,
+        formation_snapshots: snaps,
+        snapshot_edges: &[(0, 1), (1, 2), (2, 0)],
+        x_label: "x [m]",
+        y_label: "y [m]",
+    }
+}
+
+#[test]
+fn workspace_writes_both_files_with_labels_paths_and_contours() {
+    let dir = tempfile::tempdir().unwrap();
+    let paths = robot_paths();
+    let obstacles = [
+        Obstacle::Disc { center: [2.0, -2.0], radius: 0.7 },
+        Obstacle::Rect { center: [-2.5, 2.5], size: [1.0, 0.5] },
+    ];
+    let snaps: Vec<Vec<[f64; 2]>> = [0, 100, 199]
+        .iter()
+        .map(|&i| paths.iter().map(|p| [p.points[i].0, p.points[i].1]).collect())
+        .collect();
+    let f: &dyn Fn(f64, f64) -> f64 = &quadratic;
+
+    let with = dir.path().join("with");
+    workspace(&demo(&paths, &obstacles, &snaps, Some(f)), &with).unwrap();
+    let (svg_path, png_path) = (with.with_extension("svg"), with.with_extension("png"));
+    assert_eq!(png_size(&png_path), (900, 900));
+    let text = svg(&svg_path);
+    for s in ["Quadratic well test", "x [m]", "y [m]", "robot A", "robot B", "robot C", "target"] {
+        assert!(text.contains(s), "the SVG lacks {s:?}");
+    }
+    let lines_with = polylines(&text);
+    // One long polyline per robot in its colour (the legend's sample has two points).
+    let expected = ["#009900", "#CC0000", "#0000CC"];
+    for (k, want) in expected.iter().enumerate() {
+        assert_eq!(&hex(robot_color(k)), want);
+        let n = lines_with.iter().filter(|(c, n)| c == want && *n > 2).count();
+        assert_eq!(n, 1, "paths stroked {want}: {n}");
+    }
+
+    // Contour lines: the same figure without the field has at least ten fewer lines, and the
+    // extra ones are none of the robots' colours.
+    let without = dir.path().join("without");
+    workspace(&demo(&paths, &obstacles, &snaps, None), &without).unwrap();
+    let lines_without = polylines(&svg(&without.with_extension("svg")));
+    assert!(lines_with.len() >= lines_without.len() + 10, "{} vs {}", lines_with.len(), lines_without.len());
+    let contour_strokes: Vec<&String> =
+        lines_with.iter().map(|(c, _)| c).filter(|c| !lines_without.iter().any(|(d, _)| &d == c)).collect();
+    assert!(contour_strokes.len() >= 10, "{contour_strokes:?}");
+    assert!(contour_strokes.iter().all(|c| !expected.contains(&c.as_str())));
+}
+
+#[test]
+fn workspace_stem_keeps_its_dots_and_errors_name_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let stem = dir.path().join("fig.v2");
+    workspace(&demo(&[], &[], &[], None), &stem).unwrap();
+    assert!(dir.path().join("fig.v2.svg").is_file() && dir.path().join("fig.v2.png").is_file());
+
+    let missing = dir.path().join("no/such/dir/fig");
+    let err = format!("{:#}", workspace(&demo(&[], &[], &[], None), &missing).unwrap_err());
+    assert!(err.contains("no/such/dir/fig.svg"), "{err}");
+    let err = format!(
+        "{:#}",
+        lines(
+            &LinePlot { title: "t", x_label: "x", y_label: "y", series: &[], log_x: false, log_y: false },
+            &missing
+        )
+        .unwrap_err()
+    );
+    assert!(err.contains("no/such/dir/fig."), "{err}");
+}
+
+#[test]
+fn log_line_plot_has_readable_ticks_and_names_empty_series() {
+    let dir = tempfile::tempdir().unwrap();
+    let decaying = Series {
+        label: "formation error".into(),
+        color: robot_color(0),
+        // Starts at exactly 0, which a log axis cannot show.
+        points: (0..500)
+            .map(|i| (i as f64 * 0.01, if i == 0 { 0.0 } else { 1e-2 * (-(i as f64) / 18.0).exp() }))
+            .collect(),
+    };
+    let negative =
+        Series { label: "negative".into(), color: robot_color(1), points: vec![(0.0, -1.0), (1.0, 0.0)] };
+    let stem = dir.path().join("err");
+    lines(
+        &LinePlot {
+            title: "Formation error",
+            x_label: "t [s]",
+            y_label: "error [m]",
+            series: &[decaying, negative],
+            log_x: false,
+            log_y: true,
+        },
+        &stem,
+    )
+    .unwrap();
+    assert_eq!(png_size(&stem.with_extension("png")), (1000, 600));
+    let text = svg(&stem.with_extension("svg"));
+    for s in ["Formation error", "t [s]", "error [m]", "negative (no positive values)"] {
+        assert!(text.contains(s), "the SVG lacks {s:?}");
+    }
+    // Tick labels like 1e-12 for the decades the data spans (about 1e-14 to 1e-2).
+    let powers: Vec<i32> =
+        text.lines().filter_map(|l| l.strip_prefix("1e")).filter_map(|e| e.parse().ok()).collect();
+    assert!(powers.len() >= 3 && powers.iter().all(|p| (-15..=-1).contains(p)), "{powers:?}");
+    let green = hex(robot_color(0));
+    assert!(polylines(&text).iter().any(|(c, n)| *c == green && *n > 20));
+}
+
+#[test]
+fn single_series_has_no_legend_and_linear_ticks() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = Series { label: "only one".into(), color: robot_color(2), points: vec![(0.0, 0.0), (10.0, 5.0)] };
+    let stem = dir.path().join("one");
+    lines(
+        &LinePlot {
+            title: "One",
+            x_label: "t [s]",
+            y_label: "d [m]",
+            series: &[s],
+            log_x: false,
+            log_y: false,
+        },
+        &stem,
+    )
+    .unwrap();
+    let text = svg(&stem.with_extension("svg"));
+    assert!(!text.contains("only one"), "a lone series needs no legend");
+    assert!(text.contains(">\n4\n<") && text.contains(">\n8\n<"), "x ticks at round numbers");
+}
+
+fn nan_field(_: f64, _: f64) -> f64 {
+    f64::NAN
+}
+fn flat_field(_: f64, _: f64) -> f64 {
+    1.0
+}
+fn wild_field(x: f64, y: f64) -> f64 {
+    if x > 0.0 {
+        f64::INFINITY
+    } else {
+        (x * 1e200).exp() * y
+    }
+}
+
+#[test]
+fn degenerate_workspaces_do_not_panic() {
+    let dir = tempfile::tempdir().unwrap();
+    let weird_paths = vec![
+        Series { label: "empty".into(), color: robot_color(0), points: vec![] },
+        Series { label: "one point".into(), color: robot_color(1), points: vec![(1.0, 1.0)] },
+        Series {
+            label: "nan and huge".into(),
+            color: robot_color(2),
+            points: vec![
+                (f64::NAN, 0.0),
+                (0.0, 0.0),
+                (f64::INFINITY, 1.0),
+                (1e308, -1e308),
+                (-f64::MAX, f64::MAX),
+                (0.5, 0.5),
+            ],
+        },
+        Series {
+            label: "outside".into(),
+            color: robot_color(3),
+            points: vec![(100.0, 100.0), (200.0, 200.0)],
+        },
+    ];
+    let obstacles = [
+        Obstacle::Disc { center: [0.0, 0.0], radius: -1.0 },
+        Obstacle::Disc { center: [f64::NAN, 0.0], radius: 1.0 },
+        Obstacle::Disc { center: [0.0, 0.0], radius: 1e300 },
+        Obstacle::Rect { center: [0.0, 0.0], size: [0.0, 1.0] },
+        Obstacle::Rect { center: [1e300, 0.0], size: [1e300, 1e300] },
+    ];
+    let snaps = vec![vec![], vec![[0.0, 0.0]], vec![[f64::NAN, 1.0], [2.0, 2.0], [1e300, 0.0]]];
+    let fields: [Option<&dyn Fn(f64, f64) -> f64>; 4] =
+        [None, Some(&nan_field), Some(&flat_field), Some(&wild_field)];
+    let bounds = [
+        ([-5.0, 5.0], [-5.0, 5.0]),
+        ([0.0, 0.0], [0.0, 0.0]),
+        ([1.0, -1.0], [3.0, 3.0]),
+        ([f64::NAN, 1.0], [f64::INFINITY, -f64::INFINITY]),
+        ([-1e300, 1e300], [-1.0, 1.0]),
+        ([0.0, 1e-12], [0.0, 1e12]),
+        ([-f64::MAX, f64::MAX], [-f64::MAX, f64::MAX]),
+        ([1e15, 1e15 + 1.0], [-1e-300, 1e-300]),
+    ];
+    for (n, b) in bounds.into_iter().enumerate() {
+        // Every field with every kind of bounds would be slow in a debug build: rotate.
+        let f = fields[n % 4];
+        let plot = WorkspacePlot {
+            title: "",
+            bounds: b,
+            obstacles: &obstacles,
+            workspace_disc: Some(([0.0, 0.0], f64::NAN)),
+            target: Some([f64::NAN, 1.0]),
+            contours: f,
+            paths: &weird_paths,
+            formation_snapshots: &snaps,
+            snapshot_edges: &[(0, 1), (1, 2), (5, 9)],
+            x_label: "",
+            y_label: "ÿ [µm] — ∅ 😀",
+        };
+        let stem = dir.path().join(format!("w{n}-{}", f.is_some()));
+        workspace(&plot, &stem).unwrap_or_else(|e| panic!("{b:?}: {e:#}"));
+        assert_eq!(png_size(&stem.with_extension("png")), (900, 900));
+    }
+}
+
+#[test]
+fn degenerate_line_plots_do_not_panic() {
+    let dir = tempfile::tempdir().unwrap();
+    let series = |pts: Vec<(f64, f64)>| Series { label: "s".into(), color: robot_color(4), points: pts };
+    let cases: Vec<Vec<Series>> = vec![
+        vec![],
+        vec![series(vec![])],
+        vec![series(vec![(1.0, 1.0)])],
+        vec![series(vec![(1.0, 1.0), (1.0, 1.0), (1.0, 1.0)])],
+        vec![series(vec![(0.0, 0.0), (0.0, 0.0)]), series(vec![(f64::NAN, f64::NAN)])],
+        vec![series(vec![(-1e300, 1e300), (1e300, -1e300)])],
+        vec![series(vec![(-f64::MAX, f64::MIN_POSITIVE), (f64::MAX, f64::MAX)])],
+        vec![series(vec![(1e-300, 1e-300), (1e300, 1e300), (f64::INFINITY, 2.0)])],
+        vec![series(vec![(1.0, 0.0), (2.0, -3.0)])],
+        vec![series((0..100_000).map(|i| (i as f64, ((i * 7919) % 1000) as f64 * 1e-9 + 1e-10)).collect())],
+        (0..60).map(|k| series(vec![(k as f64, 1.0 + k as f64), (k as f64 + 1.0, 2.0)])).collect(),
+        vec![
+            Series {
+                label: "long ".repeat(100),
+                color: robot_color(5),
+                points: vec![(0.0, 1.0), (1.0, 2.0)],
+            },
+            series(vec![]),
+        ],
+    ];
+    for (n, s) in cases.iter().enumerate() {
+        // All four kinds of axes for each case would be slow in a debug build: rotate.
+        let logs = [(false, false), (true, false), (false, true), (true, true)];
+        for (log_x, log_y) in [logs[n % 4], logs[(n + 3) % 4]] {
+            let stem = dir.path().join(format!("l{n}-{log_x}-{log_y}"));
+            lines(
+                &LinePlot {
+                    title: "Degenerate",
+                    x_label: "x [1]",
+                    y_label: "y [1]",
+                    series: s,
+                    log_x,
+                    log_y,
+                },
+                &stem,
+            )
+            .unwrap_or_else(|e| panic!("case {n} log {log_x}/{log_y}: {e:#}"));
+            assert_eq!(png_size(&stem.with_extension("png")), (1000, 600));
+        }
+    }
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+#[test]
+fn read_trajectory_parses_a_hand_written_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = write(
+        dir.path(),
+        "t.csv",
+        "t,A.x,A.y,A.vx,A.vy,B.x,B.y,B.vx,B.vy,formation_error,rcond\n\
+         0,-2,-3,0,0,-2,-4,0,0,0.00000000000000031401849173675503,\n\
+         0.001,-1.999996044314032,-2.999996810608739,0.5,-0.25,1e-3,2,3,4,2.2e-16,0.42857142857142844\n",
+    );
+    let t = read_trajectory(&p).unwrap();
+    assert_eq!(t.names, ["A", "B"]);
+    assert_eq!(t.t, [0.0, 0.001]);
+    assert_eq!(t.pos[0], [[-2.0, -3.0], [-1.999996044314032, -2.999996810608739]]);
+    assert_eq!(t.vel[0][1], [0.5, -0.25]);
+    assert_eq!(t.pos[1][1], [1e-3, 2.0]);
+    assert_eq!(t.vel[1][1], [3.0, 4.0]);
+    assert_eq!(t.formation_error, [0.00000000000000031401849173675503, 2.2e-16]);
+    assert_eq!(t.rcond, [None, Some(0.42857142857142844)]);
+}
+
+#[test]
+fn read_trajectory_round_trips_the_writer() {
+    let dir = tempfile::tempdir().unwrap();
+    let names = vec!["A".to_string(), "B".to_string(), "C".to_string()];
+    let mut w = TrajectoryWriter::create(dir.path(), &names, true).unwrap();
+    let mut rows = vec![];
+    for i in 0..5 {
+        let t = i as f64 * 0.1;
+        let robots: Vec<RobotKinematics> = (0..3)
+            .map(|k| RobotKinematics {
+                position: Vec2::new(t + k as f64 / 3.0, -t * 1e-17),
+                velocity: Vec2::new(std::f64::consts::PI * t, 1.0 / 3.0 + k as f64),
+                heading: if k == 1 { Some(t) } else { None },
+            })
+            .collect();
+        let rcond = if i % 2 == 0 { Some(1.0 / (i as f64 + 7.0)) } else { None };
+        w.write_row(t, &robots, t * 1e-15, rcond).unwrap();
+        rows.push((t, robots, rcond));
+    }
+    let path = w.finish().unwrap();
+    let tr = read_trajectory(&path).unwrap();
+    assert_eq!(tr.names, names);
+    assert_eq!(tr.t.len(), 5);
+    for (i, (t, robots, rcond)) in rows.iter().enumerate() {
+        assert_eq!(tr.t[i], *t);
+        assert_eq!(tr.formation_error[i], t * 1e-15);
+        assert_eq!(tr.rcond[i], *rcond);
+        for (k, r) in robots.iter().enumerate() {
+            assert_eq!(tr.pos[k][i], [r.position.x, r.position.y]);
+            assert_eq!(tr.vel[k][i], [r.velocity.x, r.velocity.y]);
+        }
+    }
+}
+
+#[test]
+fn read_trajectory_rejects_malformed_files_naming_file_line_and_column() {
+    let dir = tempfile::tempdir().unwrap();
+    let header = "t,A.x,A.y,A.vx,A.vy,formation_error,rcond\n";
+    let cases = [
+        ("bad-number.csv", format!("{header}0,1,2,3,4,0,\n0.1,1,2,x3,4,0,\n"), "line 3, column 4 (A.vx)"),
+        ("short-row.csv", format!("{header}0,1,2,3,4,0,\n0.1,1,2\n"), "line 3"),
+        ("empty-cell.csv", format!("{header}0,1,,3,4,0,\n"), "line 2, column 3 (A.y)"),
+        ("bad-header.csv", "t,A.x,A.y,A.speed,A.vy,formation_error,rcond\n".to_string(), "line 1, column 4"),
+        ("no-rcond.csv", "t,A.x,A.y,A.vx,A.vy,formation_error\n".to_string(), "line 1, column 7"),
+        ("empty.csv", String::new(), "line 1"),
+    ];
+    for (name, text, want) in cases {
+        let p = write(dir.path(), name, &text);
+        let err = format!("{:#}", read_trajectory(&p).unwrap_err());
+        assert!(err.contains(name), "{name}: {err}");
+        assert!(err.contains(want), "{name}: {err}");
+    }
+    let missing = dir.path().join("missing.csv");
+    let err = format!("{:#}", read_trajectory(&missing).unwrap_err());
+    assert!(err.contains("missing.csv"), "{err}");
+}
