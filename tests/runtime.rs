@@ -432,3 +432,36 @@ fn the_handshake_refuses_a_mismatched_scenario_and_a_duplicate_robot() {
         let _ = std::fs::remove_dir_all(&out);
     }
 }
+
+#[test]
+fn the_shell_launcher_runs_a_scenario_and_cleans_up() {
+    let _serial = serial();
+    let work = tempfile::tempdir().unwrap();
+    let out = work.path().join("sh");
+    let s = config("ch7-case1.toml");
+    let script = formation_tests::repo().join("scripts/launch.sh");
+    let child = Command::new("taskset")
+        .args(["-c", "0,1"])
+        .arg(&script)
+        .arg(&s)
+        .args(["--method", "penalty", "--out"])
+        .arg(&out)
+        .env("FORMATION_BIN", formation_bin())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("bash runs scripts/launch.sh");
+    let (st, stdout, stderr) = finish(child, Duration::from_secs(60));
+    assert!(st.success(), "{stdout}\n{stderr}");
+    assert!(stdout.contains("results:") && stdout.contains("logs:"), "{stdout}");
+    let sp = work.path().join("sp");
+    let (st, _, _) = run_to(
+        &["run", s.to_str().unwrap(), "--method", "penalty", "-q", "--out", sp.to_str().unwrap()],
+        Duration::from_secs(60),
+    );
+    assert!(st.success());
+    assert_eq!(max_position_difference(&out.join("trajectory.csv"), &sp.join("trajectory.csv"), 3), 0.0);
+    let run = summary(&out)["runtime"]["run_id"].as_str().unwrap().to_string();
+    assert!(leftovers(&run).is_empty(), "{:?}", leftovers(&run));
+    assert!(processes_with(&run).is_empty());
+}

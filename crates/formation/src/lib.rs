@@ -3,6 +3,7 @@
 //! `main.rs` parses the command line and sets up logging; everything else is here so that
 //! tests can drive it in-process.
 
+pub mod figures;
 pub mod output;
 pub mod plot;
 pub mod run;

@@ -136,6 +136,17 @@ enum Command {
         #[arg(long)]
         run: Option<String>,
     },
+    /// Draw a run: the workspace to scale with potential contours, obstacles, the target and the
+    /// robots' paths (A green, B red, C blue), and the formation error against time (log axis).
+    ///
+    /// Writes workspace.{svg,png} and formation_error.{svg,png} into the run's folder.
+    Plot {
+        /// A run folder written by `formation run` or `formation launch`.
+        run_dir: PathBuf,
+        /// The scenario (default: the file named in the run's summary.json).
+        #[arg(long)]
+        scenario: Option<PathBuf>,
+    },
     /// Print the number of robots of a scenario (for scripts).
     Robots {
         /// Scenario file.
@@ -335,9 +346,10 @@ fn main() -> ExitCode {
             }
         }
         Command::Purge { run } => match run {
-            Some(r) => match formation_ipc::RunId::new(&r).map_err(anyhow::Error::from).and_then(|id| {
-                formation_ipc::purge_run_files(&id).map_err(anyhow::Error::from)
-            }) {
+            Some(r) => match formation_ipc::RunId::new(&r)
+                .map_err(anyhow::Error::from)
+                .and_then(|id| formation_ipc::purge_run_files(&id).map_err(anyhow::Error::from))
+            {
                 Ok(files) => {
                     println!("run {r}: removed {} file(s)", files.len());
                     ExitCode::SUCCESS
@@ -346,10 +358,29 @@ fn main() -> ExitCode {
             },
             None => {
                 let runs = formation_ipc::purge_stale_runs();
-                println!("cleaned {} stale run(s){}", runs.len(), if runs.is_empty() { String::new() } else { format!(": {}", runs.iter().map(|r| r.as_str()).collect::<Vec<_>>().join(", ")) });
+                println!(
+                    "cleaned {} stale run(s){}",
+                    runs.len(),
+                    if runs.is_empty() {
+                        String::new()
+                    } else {
+                        format!(": {}", runs.iter().map(|r| r.as_str()).collect::<Vec<_>>().join(", "))
+                    }
+                );
                 ExitCode::SUCCESS
             }
         },
+        Command::Plot { run_dir, scenario } => {
+            match formation::figures::plot_run(&run_dir, scenario.as_deref()) {
+                Ok(files) => {
+                    for f in files {
+                        println!("{}", f.display());
+                    }
+                    ExitCode::SUCCESS
+                }
+                Err(e) => report(e),
+            }
+        }
         Command::Robots { scenario } => match Scenario::load(&scenario) {
             Ok(sc) => {
                 println!("{}", sc.problem.n());

@@ -170,3 +170,30 @@ fn validate_accepts_every_shipped_config() {
     let out = bin().args(&args).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
 }
+
+#[test]
+fn plot_draws_a_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = run(&[
+        "run",
+        config("ch7-case2.toml").to_str().unwrap(),
+        "-q",
+        "--out",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert!(out.status.success());
+    let out = run(&["plot", dir.path().to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    for f in ["workspace.svg", "workspace.png", "formation_error.svg", "formation_error.png"] {
+        let p = dir.path().join(f);
+        assert!(std::fs::metadata(&p).map(|m| m.len() > 1000).unwrap_or(false), "{f} missing or empty");
+    }
+    let svg = std::fs::read_to_string(dir.path().join("workspace.svg")).unwrap();
+    assert!(
+        svg.contains("#009900") && svg.contains("#CC0000") && svg.contains("#0000CC"),
+        "A green, B red, C blue"
+    );
+    let out = run(&["plot", "/nonexistent-run"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent-run/summary.json"));
+}
