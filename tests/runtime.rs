@@ -223,7 +223,7 @@ fn a_killed_agent_stops_everyone_within_two_seconds_and_keeps_the_trajectory() {
         ]);
         // Let it get going, then SIGKILL robot 1.
         std::thread::sleep(Duration::from_millis(1500));
-        let agent = processes_with(&format!("--robot\u{0}1\u{0}")).into_iter().find(|&p| {
+        let agent = processes_with("--robot\u{0}1\u{0}").into_iter().find(|&p| {
             String::from_utf8_lossy(&std::fs::read(format!("/proc/{p}/cmdline")).unwrap_or_default())
                 .contains(&run)
         });

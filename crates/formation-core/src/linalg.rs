@@ -23,7 +23,8 @@ pub fn cholesky(a: &mut [f64], n: usize) -> Result<(), FactorError> {
         for k in 0..j {
             d -= a[j * n + k] * a[j * n + k];
         }
-        if !(d > 0.0) || !d.is_finite() {
+        // Also catches NaN: a pivot that is not a positive finite number.
+        if d.is_nan() || d <= 0.0 || !d.is_finite() {
             return Err(FactorError { pivot: j, value: d });
         }
         let d = d.sqrt();
@@ -74,7 +75,7 @@ pub fn lu(a: &mut [f64], n: usize, piv: &mut [usize]) -> Result<(), FactorError>
                 p = i;
             }
         }
-        if !(best > 0.0) || !best.is_finite() {
+        if best.is_nan() || best <= 0.0 || !best.is_finite() {
             return Err(FactorError { pivot: j, value: a[p * n + j] });
         }
         if p != j {

@@ -139,7 +139,7 @@ pub fn summary_json(
     });
     json!({
         "scenario": sc.name(),
-        "file": sc.path.display().to_string(),
+        "file": std::fs::canonicalize(&sc.path).unwrap_or_else(|_| sc.path.clone()).display().to_string(),
         "scenario_hash": format!("{:016x}", sc.hash),
         "method": kind.name(),
         "form": form,

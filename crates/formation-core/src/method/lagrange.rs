@@ -191,7 +191,7 @@ impl Method for Lagrange {
         p.formation.jacobian_dot(&self.v, &mut self.jac_dot);
         p.formation.residuals(&self.q, at, &mut self.c);
         let inv_mass = |c: usize| 1.0 / p.robots[c / 2].mass;
-        let coord = |w: &[Vec2], c: usize| if c % 2 == 0 { w[c / 2].x } else { w[c / 2].y };
+        let coord = |w: &[Vec2], c: usize| if c.is_multiple_of(2) { w[c / 2].x } else { w[c / 2].y };
         for a in 0..m {
             for b in 0..m {
                 let mut s = 0.0;

@@ -172,7 +172,7 @@ fn handshake(
             send_status(&topics.status, tag, robot, hello).map_err(|e| Stop::Peer(e.to_string()))?;
             next_hello = Clock::now() + Duration::from_millis(200);
         }
-        while let Some(blob) = topics.ctl.try_recv().map_err(|e| Stop::Peer(e.to_string()))? {
+        if let Some(blob) = topics.ctl.try_recv().map_err(|e| Stop::Peer(e.to_string()))? {
             if blob.run_tag != tag {
                 return Err(Stop::Peer(format!("control message of another run (tag {:x})", blob.run_tag)));
             }

@@ -230,6 +230,9 @@ fn collect_hellos(
     Ok(got.into_iter().flatten().collect())
 }
 
+/// The records received so far of one step: its time and each robot's state slice.
+type PendingStep = (f64, Vec<Option<[f64; 4]>>);
+
 /// Step records per robot, turned into samples and trajectory rows in step order.
 struct Book<'a> {
     method: &'a mut dyn Split,
@@ -240,7 +243,7 @@ struct Book<'a> {
     next: u64,
     /// Last step of the run.
     last: u64,
-    pending: BTreeMap<u64, (f64, Vec<Option<[f64; 4]>>)>,
+    pending: BTreeMap<u64, PendingStep>,
     /// Reciprocal condition number after the last stage of each step (Methods I and III).
     rcond: BTreeMap<u64, f64>,
 }

@@ -402,7 +402,7 @@ pub(super) fn validate(file: &ScenarioFile) -> Result<ValidParts, Vec<Issue>> {
                 let d0 = (v(file.robots[i].position) - v(file.robots[j].position)).norm();
                 if (d0 - c0).abs() > fm.initial_tolerance {
                     c.add(
-                        format!("{f}"),
+                        f.to_string(),
                         format!(
                             "robots {} and {} start {d0:.12} apart but the constraint wants {c0} (off by {:.3e}, tolerance {:.1e})",
                             e.between[0], e.between[1], (d0 - c0).abs(), fm.initial_tolerance
