@@ -17,8 +17,13 @@ use formation_core::method::MethodKind;
 /// robots are enforced by one of three methods: I Lagrange multipliers (`lagrange`), II penalty
 /// springs (`penalty`), III constraint-manifold projection (`projection`).
 ///
-/// Exit status: 0 success, 1 error (I/O, bad options), 2 invalid scenario, 3 the run stopped on
-/// a numerical failure (its outputs up to the failure are written).
+/// Every robot can run as its own process (`launch`): agents exchange their state over iceoryx2
+/// shared memory, a coordinator does Method I's λ solve and Method III's projection, and the
+/// result equals the single-process `run` bit for bit.
+///
+/// Exit status: 0 success, 1 error (I/O, bad options), 2 invalid scenario or refused handshake,
+/// 3 the run stopped on a numerical failure (its outputs up to the failure are written),
+/// 4 a process of a multi-process run died or broke the protocol, 130 interrupted.
 #[derive(Parser, Debug)]
 #[command(name = "formation", version, about, long_about, after_help = EXAMPLES)]
 struct Cli {
@@ -27,9 +32,11 @@ struct Cli {
 }
 
 const EXAMPLES: &str = "Examples:
+  formation launch configs/ch7-case2.toml                    # one process per robot
   formation run configs/ch7-case1.toml
   formation run configs/ch7-case2.toml --method projection --out /tmp/c2
   formation run configs/ch7-case1.toml --method penalty --integrator rk4 --dt 0.0005
+  formation plot runs/<run folder>                           # draw a run
   formation validate configs/*.toml";
 
 #[derive(Subcommand, Debug)]
