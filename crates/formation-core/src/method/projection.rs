@@ -46,10 +46,13 @@ pub struct Projection {
     k: usize,
     dep: Vec<usize>,
     is_ind: Vec<bool>,
+    /// Position of each coordinate within the independent or the dependent list.
+    pos: Vec<usize>,
     // Scratch.
     q: Vec<Vec2>,
     u: Vec<Vec2>,
     w: Vec<f64>,
+    /// `J_ind`, the columns of J of the independent coordinates (m × k).
     jac: Vec<f64>,
     jd: Vec<f64>,
     jd_inv: Vec<f64>,
@@ -125,6 +128,18 @@ impl Projection {
             is_ind[c] = true;
         }
         let dep: Vec<usize> = (0..2 * n).filter(|&c| !is_ind[c]).collect();
+        let mut pos = vec![0; 2 * n];
+        for (i, &c) in params.independent.iter().enumerate() {
+            pos[c] = i;
+        }
+        for (i, &c) in dep.iter().enumerate() {
+            pos[c] = i;
+        }
+        // The rows of S for the independent coordinates are the identity, once and for all.
+        let mut s = vec![0.0; 2 * n * k];
+        for (kk, &c) in params.independent.iter().enumerate() {
+            s[c * k + kk] = 1.0;
+        }
         Ok(Self {
             params,
             n,
@@ -132,15 +147,16 @@ impl Projection {
             k,
             dep,
             is_ind,
+            pos,
             q: vec![Vec2::zeros(); n],
             u: vec![Vec2::zeros(); n],
             w: vec![0.0; k],
-            jac: vec![0.0; m * 2 * n],
+            jac: vec![0.0; m * k],
             jd: vec![0.0; m * m],
             jd_inv: vec![0.0; m * m],
             piv: vec![0; m],
             tmp: vec![0.0; m],
-            s: vec![0.0; 2 * n * k],
+            s,
             eta: vec![0.0; 2 * n],
             qdot: vec![0.0; 2 * n],
             gamma: vec![0.0; 2 * n],
@@ -162,10 +178,21 @@ impl Projection {
     fn project(&mut self, p: &Problem, at: Instant) -> Result<(), MethodError> {
         let (m, k, cols) = (self.m, self.k, 2 * self.n);
         let sigma = self.params.sigma;
-        p.formation.jacobian(&self.q, &mut self.jac);
-        for a in 0..m {
-            for (b, &c) in self.dep.iter().enumerate() {
-                self.jd[a * m + b] = self.jac[a * cols + c];
+        // J split by columns into J_d (m × m) and J_ind (m × k), straight from the edges:
+        // row a has 2 d on robot i's coordinates and −2 d on robot j's.
+        self.jd.fill(0.0);
+        self.jac.fill(0.0);
+        for (a, e) in p.formation.edges().iter().enumerate() {
+            let d = (self.q[e.i] - self.q[e.j]) * 2.0;
+            for (r, sign) in [(e.i, 1.0), (e.j, -1.0)] {
+                for (axis, v) in [(0, d.x), (1, d.y)] {
+                    let c = 2 * r + axis;
+                    if self.is_ind[c] {
+                        self.jac[a * k + self.pos[c]] = sign * v;
+                    } else {
+                        self.jd[a * m + self.pos[c]] = sign * v;
+                    }
+                }
             }
         }
         let norm = linalg::norm1(&self.jd, m);
@@ -181,17 +208,17 @@ impl Projection {
         if rcond < threshold {
             return Err(MethodError::IllConditioned { matrix: "J_d", rcond, threshold });
         }
-        // S: identity rows for the independent coordinates, −J_d⁻¹ J_ind for the dependent ones.
-        for (kk, &c) in self.params.independent.iter().enumerate() {
-            for (b, &d) in self.dep.iter().enumerate() {
+        // S: identity rows for the independent coordinates (set once), −J_d⁻¹ J_ind for the
+        // dependent ones.
+        for (b, &d) in self.dep.iter().enumerate() {
+            let inv = &self.jd_inv[b * m..(b + 1) * m];
+            let row = &mut self.s[d * k..(d + 1) * k];
+            for (kk, out) in row.iter_mut().enumerate() {
                 let mut v = 0.0;
-                for a in 0..m {
-                    v -= self.jd_inv[b * m + a] * self.jac[a * cols + c];
+                for (a, ia) in inv.iter().enumerate() {
+                    v -= ia * self.jac[a * k + kk];
                 }
-                self.s[d * k + kk] = v;
-            }
-            for &i in &self.params.independent {
-                self.s[i * k + kk] = if i == c { 1.0 } else { 0.0 };
+                *out = v;
             }
         }
         // η = [0; −J_d⁻¹ (C_t + σ C)].
