@@ -18,6 +18,7 @@ fn compare(
     p: &Problem,
     at: Instant,
     x: &[f64],
+    min_rcond: f64,
 ) -> Result<(), TestCaseError> {
     let mut a = vec![0.0; x.len()];
     let mut b = vec![0.0; x.len()];
@@ -34,7 +35,7 @@ fn compare(
     // J_d into Sᵀ M S, so a J_d with rcond 1e-3 already costs six digits, and one at 1.2e-2 was seen to differ by 1e-12).
     // prop_assume makes proptest fail if too many cases are rejected, so the test cannot pass
     // vacuously.
-    prop_assume!(central.last_rcond().is_none_or(|r| r >= 5e-2));
+    prop_assume!(central.last_rcond().is_none_or(|r| r >= min_rcond));
     split.rhs(p, at, x, &mut b).map_err(|e| TestCaseError::fail(e.to_string()))?;
     let scale = a.iter().fold(1.0_f64, |m, v| m.max(v.abs()));
     for (k, (u, v)) in a.iter().zip(&b).enumerate() {
@@ -74,7 +75,7 @@ proptest! {
         let params = LagrangeParams { sigma: 25.0, beta: 10.0, rcond_min: 0.0 };
         let mut c = Lagrange::new(&p, params).unwrap();
         let mut s = Composed::new(Lagrange::new(&p, params).unwrap(), p.n());
-        compare(&mut c, &mut s, &p, Instant { t, step_start: t * 0.99 }, &layout(&q, &v))?;
+        compare(&mut c, &mut s, &p, Instant { t, step_start: t * 0.99 }, &layout(&q, &v), 1e-2)?;
     }
 
     #[test]
@@ -84,7 +85,7 @@ proptest! {
         let params = PenaltyParams { k_s: (0..m).map(|k| ks * (1.0 + k as f64)).collect(), k_d: vec![kd; m] };
         let mut c = Penalty::new(&p, params.clone()).unwrap();
         let mut s = Composed::new(Penalty::new(&p, params).unwrap(), p.n());
-        compare(&mut c, &mut s, &p, Instant { t, step_start: t }, &layout(&q, &v))?;
+        compare(&mut c, &mut s, &p, Instant { t, step_start: t }, &layout(&q, &v), 1e-2)?;
     }
 
     #[test]
@@ -102,6 +103,6 @@ proptest! {
             i.velocity = v[r];
         }
         c.init_state(&p, Instant::at(t), &init, &mut x).unwrap();
-        compare(&mut c, &mut s, &p, Instant { t, step_start: t }, &x)?;
+        compare(&mut c, &mut s, &p, Instant { t, step_start: t }, &x, 5e-2)?;
     }
 }
