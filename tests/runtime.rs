@@ -133,6 +133,40 @@ fn long_scenario(dir: &Path, name: &str, t_final: f64) -> PathBuf {
     path
 }
 
+/// Launches a 200 s copy of ch7 case 1 under `method`, lets it run 1.5 s, then SIGKILLs the
+/// run's process whose command line contains `victim`. Returns the launcher's exit status and
+/// stderr, the output directory, the run id and the time from the kill to the launcher's exit.
+fn kill_mid_run(
+    work: &Path,
+    method: &str,
+    tag: &str,
+    victim: &str,
+) -> (ExitStatus, String, PathBuf, String, Duration) {
+    let scenario = long_scenario(work, "ch7-case1.toml", 200.0);
+    let out = work.join(format!("{tag}-{method}"));
+    let run = unique(&format!("{tag}{}", &method[..1]));
+    let launcher = start(&[
+        "launch",
+        scenario.to_str().unwrap(),
+        "--method",
+        method,
+        "--out",
+        out.to_str().unwrap(),
+        "--run",
+        &run,
+    ]);
+    std::thread::sleep(Duration::from_millis(1500));
+    let pid = processes_with(victim).into_iter().find(|&p| {
+        String::from_utf8_lossy(&std::fs::read(format!("/proc/{p}/cmdline")).unwrap_or_default())
+            .contains(&run)
+    });
+    let pid = pid.unwrap_or_else(|| panic!("{method}: no process of {run} matching {victim:?}"));
+    let killed = Instant::now();
+    unsafe { libc::kill(pid as i32, libc::SIGKILL) };
+    let (st, _, err) = finish(launcher, Duration::from_secs(20));
+    (st, err, out, run, killed.elapsed())
+}
+
 #[test]
 fn three_agents_equal_formation_run_for_every_method_in_cases_1_to_3() {
     let _serial = serial();
@@ -204,34 +238,42 @@ fn ten_robots_run_to_the_end_under_penalty_and_projection() {
 }
 
 #[test]
+fn a_numerical_failure_keeps_the_same_trajectory_as_formation_run() {
+    // Ch7 case 4 stops at the collinear singularity under Methods I and III (exit 3): the
+    // multi-process trajectory must end on the same last completed step as `formation run`'s.
+    let _serial = serial();
+    let work = tempfile::tempdir().unwrap();
+    let s = config("ch7-case4.toml");
+    for method in ["lagrange", "projection"] {
+        let mp = work.path().join(format!("mp-{method}"));
+        let sp = work.path().join(format!("sp-{method}"));
+        let (st, out, err) = run_to(
+            &["launch", s.to_str().unwrap(), "--method", method, "--out", mp.to_str().unwrap()],
+            Duration::from_secs(60),
+        );
+        assert_eq!(st.code(), Some(3), "{method}: {st}\n{out}\n{err}");
+        let (st, _, _) = run_to(
+            &["run", s.to_str().unwrap(), "--method", method, "-q", "--out", sp.to_str().unwrap()],
+            Duration::from_secs(60),
+        );
+        assert_eq!(st.code(), Some(3));
+        let d = max_position_difference(&mp.join("trajectory.csv"), &sp.join("trajectory.csv"), 3);
+        assert_eq!(d, 0.0, "{method}");
+        let (sm, ss) = (summary(&mp), summary(&sp));
+        assert_eq!(sm["status"], "failed");
+        assert_eq!(sm["steps"], ss["steps"], "{method}");
+        assert_eq!(sm["metrics"], ss["metrics"], "{method}: the same metrics, to the bit");
+        println!("case 4 {method}: both stop after step {}", sm["steps"]);
+    }
+}
+
+#[test]
 fn a_killed_agent_stops_everyone_within_two_seconds_and_keeps_the_trajectory() {
     let _serial = serial();
     let work = tempfile::tempdir().unwrap();
     for method in ["penalty", "lagrange"] {
-        let scenario = long_scenario(work.path(), "ch7-case1.toml", 200.0);
-        let out = work.path().join(format!("kill-{method}"));
-        let run = unique(&format!("k{}", &method[..1]));
-        let launcher = start(&[
-            "launch",
-            scenario.to_str().unwrap(),
-            "--method",
-            method,
-            "--out",
-            out.to_str().unwrap(),
-            "--run",
-            &run,
-        ]);
-        // Let it get going, then SIGKILL robot 1.
-        std::thread::sleep(Duration::from_millis(1500));
-        let agent = processes_with("--robot\u{0}1\u{0}").into_iter().find(|&p| {
-            String::from_utf8_lossy(&std::fs::read(format!("/proc/{p}/cmdline")).unwrap_or_default())
-                .contains(&run)
-        });
-        let agent = agent.expect("agent 1 is running");
-        let killed = Instant::now();
-        unsafe { libc::kill(agent as i32, libc::SIGKILL) };
-        let (st, _, err) = finish(launcher, Duration::from_secs(20));
-        let took = killed.elapsed();
+        // SIGKILL robot 1.
+        let (st, err, out, run, took) = kill_mid_run(work.path(), method, "k", "--robot\u{0}1\u{0}");
         assert!(!st.success(), "the launch must fail");
         // The coordinator and the other agents exited on their own within 2 s (the launcher
         // would only step in after 3 s).
@@ -264,28 +306,7 @@ fn a_killed_coordinator_stops_every_agent_within_two_seconds() {
     let _serial = serial();
     let work = tempfile::tempdir().unwrap();
     for method in ["penalty", "projection"] {
-        let scenario = long_scenario(work.path(), "ch7-case1.toml", 200.0);
-        let out = work.path().join(format!("kc-{method}"));
-        let run = unique(&format!("c{}", &method[..1]));
-        let launcher = start(&[
-            "launch",
-            scenario.to_str().unwrap(),
-            "--method",
-            method,
-            "--out",
-            out.to_str().unwrap(),
-            "--run",
-            &run,
-        ]);
-        std::thread::sleep(Duration::from_millis(1500));
-        let coord = processes_with("coordinator").into_iter().find(|&p| {
-            String::from_utf8_lossy(&std::fs::read(format!("/proc/{p}/cmdline")).unwrap_or_default())
-                .contains(&run)
-        });
-        let killed = Instant::now();
-        unsafe { libc::kill(coord.expect("coordinator is running") as i32, libc::SIGKILL) };
-        let (st, _, _) = finish(launcher, Duration::from_secs(20));
-        let took = killed.elapsed();
+        let (st, _, out, run, took) = kill_mid_run(work.path(), method, "kc", "coordinator");
         assert!(!st.success());
         let logs: Vec<String> = (0..3)
             .map(|k| std::fs::read_to_string(out.join(format!("agent-{k}.log"))).unwrap_or_default())

@@ -165,6 +165,40 @@ enum Command {
         #[arg(required = true)]
         scenarios: Vec<PathBuf>,
     },
+    /// Reproduce the thesis's results: every case study, table and sweep, beside the thesis's.
+    ///
+    /// Runs chapter 5 and 7 case studies under every method, the K_s and σ sweeps of Figs. 7-3 …
+    /// 7-14, the experiments behind each explanation, times every method and reruns each chapter 7
+    /// case with one process per robot; writes <out>/report.md (Tables 7-5, 7-6, 7-7 beside ours,
+    /// with one sentence per difference) and <out>/figures/*.svg|png. Run it from the repository
+    /// (it reads configs/); it takes about a minute and prints progress on stderr. The same build
+    /// reproduces every table and figure exactly, except the measured times.
+    Report {
+        /// Output folder.
+        #[arg(long, default_value = "docs/results")]
+        out: PathBuf,
+        /// Fewer sweep points, one timing run, no multi-process reruns (for a quick look).
+        #[arg(long)]
+        quick: bool,
+    },
+    /// Find every critical point of a scenario's navigation function and plot it (thesis §4.6).
+    ///
+    /// The critical points of φ (4.17) in the free space are found by Newton's method on ∇φ
+    /// with the analytic Hessian, from seeds on a grid and on rings around every obstacle, and
+    /// printed with φ, the Hessian's eigenvalues and their kind (minimum, saddle, maximum). φ is
+    /// a navigation function when the target is its only minimum; saddles are unavoidable (at
+    /// least one per obstacle), and #min − #saddle + #max = 1 − M checks that none was missed.
+    /// Writes <out>/field.svg and field.png (contours, points marked) and surface.png (3D);
+    /// --html FILE writes the interactive designer instead (drag obstacles and the target,
+    /// move the κ slider, export the world as a scenario). Exit 2 without a navigation term.
+    Field(formation::field_cmd::FieldArgs),
+    /// Scan κ and report the smallest one whose only minimum is the target.
+    ///
+    /// For κ = --from, --from + --step, …, --to: the critical points of φ (4.17), found as by
+    /// `formation field`, then the smallest κ without a spurious minimum and whether every
+    /// larger κ scanned stays without (Rimon–Koditschek: large enough κ always do; smaller ones
+    /// need not, and need not in order). --brief prints one line per κ, --csv every point.
+    Kappa(formation::field_cmd::KappaArgs),
 }
 
 /// Options of every process of a multi-process run.
@@ -422,6 +456,26 @@ fn main() -> ExitCode {
                 ExitCode::SUCCESS
             }
         }
+        Command::Report { out, quick } => {
+            let exe = std::env::current_exe().ok();
+            let opts = formation::report::Options { out, configs: None, quick, exe };
+            match formation::report::generate(&opts) {
+                Ok(w) => {
+                    let s = w.elapsed.as_secs_f64();
+                    println!("{}: {} figures, {s:.0} s", w.report.display(), w.figures);
+                    ExitCode::SUCCESS
+                }
+                Err(e) => report(e),
+            }
+        }
+        Command::Field(args) => match formation::field_cmd::field(&args) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => report(e),
+        },
+        Command::Kappa(args) => match formation::field_cmd::kappa(&args) {
+            Ok(_) => ExitCode::SUCCESS,
+            Err(e) => report(e),
+        },
     }
 }
 

@@ -7,6 +7,7 @@
 //! | [`Firas`] | (3.6) ½ η (1/ρ − 1/ρ₀)² |
 //! | [`GeCui`] | (3.14) ½ η (1/ρ − 1/ρ₀)² ρ_RT^n |
 //! | [`NavigationFunction`] | (4.17) γ / (γ^κ + β)^(1/κ) |
+//! | [`critical_points`] | ∇φ = 0 of (4.17) by Newton, classified; [`kappa_scan`] over κ |
 //! | [`Field`] | (3.1) the sum of [`Term`]s |
 //! | [`Drive`] | the command u: (7.20) raw gradient, unit descent direction, App. A.2 search |
 //!
@@ -17,6 +18,7 @@
 
 mod attraction;
 mod composite;
+mod critical;
 mod drive;
 mod error;
 mod firas;
@@ -29,6 +31,10 @@ mod total;
 
 pub use attraction::PowerAttraction;
 pub use composite::CompositeAttraction;
+pub use critical::{
+    critical_points, euler_characteristic, index_sum, kappa_scan, refine, CriticalKind, CriticalOptions,
+    CriticalPoint, KappaScan, KappaStep,
+};
 pub use drive::{Drive, MIN_SEARCH_ANGLES};
 pub use error::FieldError;
 pub use firas::Firas;

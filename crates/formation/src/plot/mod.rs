@@ -13,12 +13,14 @@ mod axis;
 mod clip;
 mod color;
 mod contour;
+pub mod field;
 mod font;
 mod frame;
 mod legend;
 mod lines;
 mod render;
 mod stroke;
+pub mod surface;
 mod trajectory;
 mod workspace;
 

@@ -346,13 +346,18 @@ impl Coordinator<'_, '_> {
             RecvError::PeerDead { name, .. } => name.rsplit("agent-").next().and_then(|k| k.parse().ok()),
             _ => None,
         };
+        self.lost_peer(robot, &e)
+    }
+
+    /// "robot k (name): <what> (last complete step s, t = …)": a peer lost mid-run.
+    fn lost_peer(&self, robot: Option<usize>, what: &dyn std::fmt::Display) -> End {
         let at = format!(
             " (last complete step {}, t = {:.6} s)",
             self.book.next.saturating_sub(1),
             self.acc.metrics().t_final
         );
         let who = robot.map(|r: usize| format!("robot {r} ({}): ", self.sc.names[r])).unwrap_or_default();
-        End::Peer { robot, message: format!("{who}{e}{at}") }
+        End::Peer { robot, message: format!("{who}{what}{at}") }
     }
 
     fn drain_status(&mut self, topics: &mut Topics) -> Result<(), End> {
@@ -430,6 +435,10 @@ impl Coordinator<'_, '_> {
                         self.acc.add_rcond(rc);
                     }
                     if let Err(e) = r {
+                        // The agents sent the last completed step's records before this
+                        // step's uplinks: write them, so the trajectory ends where
+                        // `formation run`'s does.
+                        self.drain_records(topics, traj)?;
                         return Err(End::Numerical(SimError {
                             step: step as usize,
                             t: t0,
@@ -483,13 +492,7 @@ impl Coordinator<'_, '_> {
                 }
                 let robot =
                     e.to_string().rsplit("agent-").next().and_then(|k| k.split(' ').next()?.parse().ok());
-                let who = robot.map(|r: usize| format!("robot {r} ({}): ", sc.names[r])).unwrap_or_default();
-                let at = format!(
-                    " (last complete step {}, t = {:.6} s)",
-                    self.book.next.saturating_sub(1),
-                    self.acc.metrics().t_final
-                );
-                return Err(End::Peer { robot, message: format!("{who}{e}{at}") });
+                return Err(self.lost_peer(robot, &e));
             }
             if got.is_empty() && waited.elapsed() >= self.timeout {
                 return Err(End::Peer {

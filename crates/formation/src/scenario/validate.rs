@@ -128,16 +128,122 @@ fn term(c: &mut Check, k: usize, t: &TermCfg, target: Vec2) -> Option<Term> {
             let s = shape(c, &f, *disc, *rect)?;
             GeCui::new(s, *eta, *rho0, target, *n).map(Term::GeCui)
         }
-        TermCfg::Navigation { kappa, workspace, obstacles } => NavigationFunction::new(
-            target,
-            *kappa,
-            v(workspace.center),
-            workspace.radius,
-            obstacles.iter().map(|o| (v(o.center), o.radius)).collect(),
-        )
-        .map(Term::Navigation),
+        TermCfg::Navigation { kappa, workspace, obstacles } => {
+            let obstacles: Vec<(Vec2, f64)> = obstacles.iter().map(|o| (v(o.center), o.radius)).collect();
+            let (center, radius) = (v(workspace.center), workspace.radius);
+            match NavigationFunction::new(target, *kappa, center, radius, obstacles.clone()) {
+                Ok(nf) => Ok(Term::Navigation(nf)),
+                Err(first) => {
+                    sphere_world_issues(
+                        c,
+                        &f,
+                        &first,
+                        |obs| NavigationFunction::new(target, *kappa, center, radius, obs).err(),
+                        &obstacles,
+                    );
+                    return None;
+                }
+            }
+        }
     };
     r.map_err(|e| c.field_error(&f, &e)).ok()
+}
+
+/// Every violation of a navigation term's sphere world, each on its own field: the constructor
+/// stops at the first, so it is asked again about each obstacle alone ((4.8), (4.10), the
+/// target's clearance), each pair ((4.11)) and the bare workspace (the target inside it).
+/// `check(obstacles)` is the constructor's error for the term with those obstacles.
+fn sphere_world_issues(
+    c: &mut Check,
+    f: &str,
+    first: &FieldError,
+    check: impl Fn(Vec<(Vec2, f64)>) -> Option<FieldError>,
+    obstacles: &[(Vec2, f64)],
+) {
+    let before = c.issues.len();
+    match first {
+        FieldError::NonFinite { name, .. } | FieldError::NonPositive { name, .. } => {
+            let field = match *name {
+                "kappa" => format!("{f}.kappa"),
+                "workspace_radius" => format!("{f}.workspace.radius"),
+                n if n.starts_with("workspace_center") => format!("{f}.workspace.center"),
+                _ => f.to_string(),
+            };
+            return c.field_error(&field, first);
+        }
+        _ => {}
+    }
+    let mut valid = vec![true; obstacles.len()];
+    for (i, &o) in obstacles.iter().enumerate() {
+        match check(vec![o]) {
+            Some(FieldError::InvalidObstacle { center, radius, .. }) => {
+                valid[i] = false;
+                c.field_error(
+                    &format!("{f}.obstacles[{i}]"),
+                    &FieldError::InvalidObstacle { index: i, center, radius },
+                );
+            }
+            Some(FieldError::ObstacleOutsideWorkspace { reach, workspace_radius, .. }) => c.field_error(
+                &format!("{f}.obstacles[{i}]"),
+                &FieldError::ObstacleOutsideWorkspace { index: i, reach, workspace_radius },
+            ),
+            Some(FieldError::TargetInObstacle { target, clearance, .. }) => {
+                c.field_error(f, &FieldError::TargetInObstacle { index: i, target, clearance })
+            }
+            _ => {}
+        }
+    }
+    for a in (0..obstacles.len()).filter(|&a| valid[a]) {
+        for b in (a + 1..obstacles.len()).filter(|&b| valid[b]) {
+            if let Some(FieldError::ObstaclesOverlap { distance, radii_sum, .. }) =
+                check(vec![obstacles[a], obstacles[b]])
+            {
+                c.field_error(
+                    &format!("{f}.obstacles"),
+                    &FieldError::ObstaclesOverlap { a, b, distance, radii_sum },
+                );
+            }
+        }
+    }
+    if let Some(e @ FieldError::TargetOutsideWorkspace { .. }) = check(vec![]) {
+        c.field_error(f, &e);
+    }
+    if c.issues.len() == before {
+        c.field_error(f, first);
+    }
+}
+
+/// What blocks q, for messages: "inside field.terms[0].obstacles[1] (centre [0, 1], radius
+/// 0.5) by 0.359", "outside the workspace of field.terms[0] …"; None if nothing does.
+fn blocked_by(terms: &[(usize, Term)], q: Vec2) -> Option<String> {
+    let mut what = vec![];
+    for (k, t) in terms {
+        match t {
+            Term::Navigation(nf) => {
+                let (c, r0) = (nf.workspace_center(), nf.workspace_radius());
+                let d = (q - c).norm();
+                if d >= r0 {
+                    what.push(format!(
+                        "outside the workspace of field.terms[{k}] (|q - q_0| = {d:.3} >= r_0 = {r0})"
+                    ));
+                }
+                for (i, &(oc, r)) in nf.obstacles().iter().enumerate() {
+                    let depth = r - (q - oc).norm();
+                    if depth >= 0.0 {
+                        what.push(format!(
+                            "inside field.terms[{k}].obstacles[{i}] (centre [{}, {}], radius {r}) by {depth:.3}",
+                            oc.x, oc.y
+                        ));
+                    }
+                }
+            }
+            Term::Firas(_) | Term::GeCui(_) if t.clearance(q).is_some_and(|d| d <= 0.0) => {
+                what.push(format!("inside the obstacle of field.terms[{k}]"));
+            }
+            _ => {}
+        }
+    }
+    (!what.is_empty()).then(|| what.join("; "))
 }
 
 fn drive(c: &mut Check, d: &DriveCfg) -> Option<Drive> {
@@ -296,14 +402,20 @@ pub(super) fn validate(file: &ScenarioFile) -> Result<ValidParts, Vec<Issue>> {
     if file.field.terms.is_empty() {
         c.add("field.terms", "no potential terms", "add at least one [[field.terms]] table");
     }
-    let terms: Vec<Option<Term>> =
-        file.field.terms.iter().enumerate().map(|(k, t)| term(&mut c, k, t, target)).collect();
-    let field = Field::new(terms.into_iter().flatten().collect());
+    let terms: Vec<(usize, Term)> = file
+        .field
+        .terms
+        .iter()
+        .enumerate()
+        .filter_map(|(k, t)| term(&mut c, k, t, target).map(|t| (k, t)))
+        .collect();
+    let field = Field::new(terms.iter().map(|(_, t)| t.clone()).collect());
+    let blocked = |q: Vec2, cl: f64| blocked_by(&terms, q).unwrap_or_else(|| format!("clearance {cl:.3}"));
     if let Some(cl) = field.clearance(target) {
         if cl <= 0.0 {
             c.add(
                 "target.position",
-                format!("{target:?} is not in free space (clearance {cl:.3})"),
+                format!("[{}, {}] is not in free space: {}", target.x, target.y, blocked(target, cl)),
                 "move the target out of the obstacles and into the workspace",
             );
         }
@@ -340,8 +452,10 @@ pub(super) fn validate(file: &ScenarioFile) -> Result<ValidParts, Vec<Issue>> {
                     c.add(
                         format!("{f}.position"),
                         format!(
-                            "robot {} at {:?} is not in free space (clearance {cl:.3})",
-                            r.name, r.position
+                            "robot {} at {:?} is not in free space: {}",
+                            r.name,
+                            r.position,
+                            blocked(v(r.position), cl)
                         ),
                         "move the robot out of the obstacles and into the workspace",
                     );

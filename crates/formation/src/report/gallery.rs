@@ -1,0 +1,149 @@
+//! Draws every figure of the report into `figures/` and lists them, with captions, for
+//! report.md.
+
+use std::path::Path;
+
+use anyhow::{Context, Result};
+
+use super::cases::{label, numeral, CaseRun, CH7};
+use super::plots;
+use super::sweeps::Param;
+use super::thesis::{CASE1_III_LEVEL, CASE1_II_MAX, CH7_FIGURES, CHAPTER5, SWEEP_FIGURES};
+use super::Results;
+use crate::scenario::Scenario;
+
+/// Where a figure goes in the report.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Place {
+    /// Chapter 7 case k: its trajectories and error.
+    Case(u8),
+    /// Chapter 7 case k: its sweeps.
+    Sweep(u8),
+    /// A chapter 5 case (index into CH5).
+    Ch5(usize),
+}
+
+/// One figure: `figures/<stem>.svg` and `.png`.
+#[derive(Debug, Clone)]
+pub struct Fig {
+    pub place: Place,
+    pub stem: String,
+    pub caption: String,
+}
+
+/// The stem of the trajectory figure of a run.
+pub fn workspace_stem(run: &CaseRun) -> String {
+    match run.kind {
+        formation_core::method::MethodKind::Free => run.name.clone(),
+        k => format!("{}-{}", run.name, k.name()),
+    }
+}
+
+/// Draws every figure; returns them in report order.
+pub fn draw(res: &Results, ch7: &[Scenario], ch5: &[Scenario], dir: &Path) -> Result<Vec<Fig>> {
+    let mut figs = Vec::new();
+    let stem = |s: &str| dir.join(s);
+    for (k, sc) in ch7.iter().enumerate() {
+        let case = k as u8 + 1;
+        let (ws_fig, panels, err_fig) = CH7_FIGURES[k];
+        let runs: Vec<&CaseRun> = res.runs.iter().filter(|r| r.name == CH7[k]).collect();
+        for (run, panel) in runs.iter().zip(panels) {
+            let s = workspace_stem(run);
+            let cf = panel.map_or(format!("{ws_fig}: no panel"), |p| format!("{ws_fig}{p}"));
+            plots::workspace(sc, run, &cf, &stem(&s)).with_context(|| format!("figure {s}"))?;
+            let caption = format!(
+                "{}, {}: paths of robots A (green), B (red), C (blue) over the potential's contours, \
+                 formation at five instants (thesis {cf}){}.",
+                sc.name(),
+                label(run.kind),
+                run.outcome
+                    .error
+                    .as_ref()
+                    .map(|e| format!("; the run stops at t = {:.3} s", e.t))
+                    .unwrap_or_default()
+            );
+            figs.push(Fig { place: Place::Case(case), stem: s, caption });
+        }
+        let s = format!("{}-error", sc.name());
+        plots::errors(sc.name(), &runs, err_fig, &stem(&s))?;
+        figs.push(Fig {
+            place: Place::Case(case),
+            stem: s,
+            caption: format!(
+                "{}: formation error (7.4) against time, log axis (thesis {err_fig}; exact zeros drawn at {:.0e}).",
+                sc.name(),
+                plots::ZERO_FLOOR
+            ),
+        });
+        let (ks_fig, sigma_fig) = (SWEEP_FIGURES[k].ks_fig, SWEEP_FIGURES[k].sigma_fig);
+        for param in [Param::Ks, Param::Sigma] {
+            let Some(sw) = res.sweeps.iter().find(|w| w.case == sc.name() && w.param == param) else {
+                continue;
+            };
+            let fig = if param == Param::Ks { ks_fig } else { sigma_fig };
+            let thesis: Vec<(f64, f64)> = match (case, param) {
+                (1, Param::Ks) => CASE1_II_MAX.to_vec(),
+                (1, Param::Sigma) => vec![(10.0, CASE1_III_LEVEL), (1000.0, CASE1_III_LEVEL)],
+                _ => vec![],
+            };
+            let s = format!("{}-{}", sc.name(), param.tag());
+            plots::sweep(sw, fig, &thesis, &stem(&s))?;
+            figs.push(Fig {
+                place: Place::Sweep(case),
+                stem: s,
+                caption: format!(
+                    "{}: Method {}'s max, mean and final formation error against {}, log-log (thesis {fig}){}{}.",
+                    sc.name(),
+                    numeral(param.method()),
+                    param.symbol(),
+                    if thesis.is_empty() { "" } else { "; black: the values §7.1 prints" },
+                    if sw.points.iter().any(|p| p.error.is_some()) {
+                        "; a run that stops early (see the table) counts up to its stop"
+                    } else {
+                        ""
+                    }
+                ),
+            });
+            let s = format!("{}-{}-time", sc.name(), param.tag());
+            plots::sweep_series(sw, fig, &stem(&s))?;
+            figs.push(Fig {
+                place: Place::Sweep(case),
+                stem: s,
+                caption: format!(
+                    "{}: Method {}'s formation error against time for several {} (thesis {fig}).",
+                    sc.name(),
+                    numeral(param.method()),
+                    param.symbol()
+                ),
+            });
+        }
+    }
+    for (k, (sc, run)) in ch5.iter().zip(&res.ch5).enumerate() {
+        let (_, figures, _) = CHAPTER5[k];
+        let s = workspace_stem(run);
+        plots::workspace(sc, run, figures, &stem(&s))?;
+        figs.push(Fig {
+            place: Place::Ch5(k),
+            stem: s,
+            caption: format!(
+                "{}: {} (thesis {figures}).",
+                sc.name(),
+                sc.file.as_ref().map_or("", |f| f.scenario.title.as_str())
+            ),
+        });
+    }
+    if let Some(points) = &res.ch5_case6_error {
+        if let Some(k) = res.ch5.iter().position(|r| r.name == "ch5-case6") {
+            let s = "ch5-case6-error".to_string();
+            plots::free_group_error("ch5-case6", points, 3f64.sqrt(), &stem(&s))?;
+            figs.push(Fig {
+                place: Place::Ch5(k),
+                stem: s,
+                caption:
+                    "ch5-case6: formation error (5.17) of the free group against side 1 (thesis Fig. 5-15)."
+                        .into(),
+            });
+        }
+    }
+    Ok(figs)
+}
