@@ -8,6 +8,7 @@
 //! The crate does no I/O, spawns nothing and holds no global state. The caller owns the state
 //! vector; methods and integrators only keep scratch space that is reused every step.
 
+pub mod condest;
 pub mod field;
 pub mod formation;
 pub mod grid;
