@@ -5,7 +5,7 @@
 mod common;
 
 use formation_core::method::{
-    Composed, Lagrange, LagrangeParams, Method, MethodError, Penalty, PenaltyParams, Projection,
+    Composed, Independent, Lagrange, LagrangeParams, Method, MethodError, Penalty, PenaltyParams, Projection,
     ProjectionParams,
 };
 use formation_core::problem::Problem;
@@ -89,11 +89,16 @@ proptest! {
     }
 
     #[test]
-    fn projection_split_equals_centralized((q, v, masses, damping, scale, t, ramps) in state(), sigma in 1.0..100.0f64, choice in 0usize..3) {
+    fn projection_split_equals_centralized((q, v, masses, damping, scale, t, ramps) in state(), sigma in 1.0..100.0f64, choice in 0usize..4) {
         let p = common::problem(&q, &masses, &damping, &scale, ramps);
-        // 2n − m = 3 independent coordinates; three different choices.
-        let independent = match choice { 0 => vec![0, 1, 2], 1 => vec![0, 1, 3], _ => vec![1, 2, 5] };
-        let params = ProjectionParams { sigma, independent, rcond_min: 0.0 };
+        // 2n − m = 3 independent coordinates; three fixed choices and the automatic one.
+        let independent = match choice {
+            0 => Independent::Fixed(vec![0, 1, 2]),
+            1 => Independent::Fixed(vec![0, 1, 3]),
+            2 => Independent::Fixed(vec![1, 2, 5]),
+            _ => Independent::Auto,
+        };
+        let params = ProjectionParams { sigma, independent, rcond_min: 0.0, repick_below: 5e-2 };
         let mut c = Projection::new(&p, params.clone()).unwrap();
         let mut s = Composed::new(Projection::new(&p, params).unwrap(), p.n());
         let mut x = layout(&q, &v);

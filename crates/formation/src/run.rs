@@ -5,7 +5,7 @@ use std::time::{Duration, Instant as Clock};
 
 use anyhow::{bail, Context, Result};
 use formation_core::integrate::Integrator;
-use formation_core::method::MethodKind;
+use formation_core::method::{Independent, MethodKind, Repicks};
 use formation_core::robot::RobotModel;
 use formation_core::sim::{Outcome, Simulation};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -118,7 +118,10 @@ pub fn execute(opts: &RunOptions) -> Result<RunResult> {
     if let Some(e) = write_err {
         return Err(e);
     }
-    let summary = summary_json(&sc, kind, json!(opts.form), &outcome, wall, &traj_path);
+    let mut summary = summary_json(&sc, kind, json!(opts.form), &outcome, wall, &traj_path);
+    if let Some(r) = sim.method().repicks() {
+        summary["choice"] = choice_json(r, &sc.names);
+    }
     write_summary(&out_dir, &summary)?;
     Ok(RunResult { out_dir, outcome, summary, wall })
 }
@@ -165,11 +168,34 @@ pub fn summary_json(
                 "projection": sc.projection.as_ref().map(|p| json!({
                     "sigma": p.sigma,
                     "rcond_min": p.rcond_min,
-                    "independent": p.independent.iter().map(|&c| format!("{}.{}", sc.names[c / 2], if c % 2 == 0 { "x" } else { "y" })).collect::<Vec<_>>(),
+                    "repick_below": p.repick_below,
+                    "independent": match &p.independent {
+                        Independent::Auto => json!("auto"),
+                        Independent::Fixed(list) => json!(coordinate_names(list, &sc.names)),
+                    },
                 })),
             },
         },
     })
+}
+
+/// Method III's choices of independent coordinates: the initial one and every re-pick (count,
+/// and the first `REPICK_CAPACITY` with time, rcond before and after, and the new choice).
+pub fn choice_json(r: &Repicks, names: &[String]) -> serde_json::Value {
+    json!({
+        "initial": coordinate_names(r.initial(), names),
+        "repicks": r.count(),
+        "history": r.iter().map(|e| json!({
+            "t": e.t,
+            "rcond_before": e.rcond_before,
+            "rcond_after": e.rcond_after,
+            "independent": coordinate_names(e.independent, names),
+        })).collect::<Vec<_>>(),
+    })
+}
+
+fn coordinate_names(list: &[usize], names: &[String]) -> Vec<String> {
+    list.iter().map(|&c| format!("{}.{}", names[c / 2], if c % 2 == 0 { "x" } else { "y" })).collect()
 }
 
 /// The short human summary printed after a run.

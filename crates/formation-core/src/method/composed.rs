@@ -1,6 +1,6 @@
 //! The split form of a method run in one process.
 
-use super::{Downlink, Method, MethodError, MethodKind, RobotInit, RobotKinematics, Split, Uplink};
+use super::{Downlink, Method, MethodError, MethodKind, Repicks, RobotInit, RobotKinematics, Split, Uplink};
 use crate::problem::Problem;
 use crate::time::Instant;
 
@@ -80,6 +80,9 @@ impl<M: Method + ?Sized> Method for Box<M> {
     fn last_rcond(&self) -> Option<f64> {
         (**self).last_rcond()
     }
+    fn repicks(&self) -> Option<&Repicks> {
+        (**self).repicks()
+    }
 }
 
 impl<M: Split> Composed<M> {
@@ -142,5 +145,9 @@ impl<M: Split> Method for Composed<M> {
 
     fn last_rcond(&self) -> Option<f64> {
         self.inner.last_rcond()
+    }
+
+    fn repicks(&self) -> Option<&Repicks> {
+        self.inner.repicks()
     }
 }

@@ -6,9 +6,9 @@
 //! - free groups ([`Unconstrained`]): each robot's model state (`[x, y]`, `[x, y, ẋ, ẏ]` or
 //!   `[x, y, φ]`);
 //! - Methods I and II: `[x, y, ẋ, ẏ]` per robot;
-//! - Method III: `[x, y, w_x, w_y]` per robot, where `w_x` (`w_y`) is the independent velocity of
-//!   the robot's x (y) coordinate if that coordinate is independent, and unused (held at 0)
-//!   otherwise. The independent velocities `w` of the thesis are exactly the used slots.
+//! - Method III: `[x, y, ẋ, ẏ]` per robot as well: the independent velocities `w` of the thesis
+//!   are the velocities of the independent coordinates, whichever they are, so the choice can
+//!   change during a run without remapping the state.
 //!
 //! Split form. One stage of a run is one exchange:
 //! 1. every robot computes its [`Uplink`] from its own slice (it evaluates its own potential
@@ -32,7 +32,8 @@ pub use composed::{Composed, SplitBox};
 pub use error::MethodError;
 pub use lagrange::{Lagrange, LagrangeParams};
 pub use penalty::{Penalty, PenaltyParams};
-pub use projection::{Projection, ProjectionParams};
+pub use projection::choice::{Repick, Repicks};
+pub use projection::{Independent, Projection, ProjectionParams, DEFAULT_REPICK_BELOW};
 pub use unconstrained::Unconstrained;
 
 use serde::{Deserialize, Serialize};
@@ -93,7 +94,7 @@ pub struct RobotKinematics {
 ///
 /// - Method I: `a = v`, `b = f = u − k v` (the applied force);
 /// - Method II: `a = v` (`b` unused);
-/// - Method III: `a` = the robot's independent-velocity slots, `b = u`;
+/// - Method III: `a = v` (its stored velocity), `b = u`;
 /// - free groups: `q` only.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 #[repr(C)]
@@ -109,7 +110,8 @@ pub struct Uplink {
 /// The coordinator's answer to one robot for one stage.
 ///
 /// - Method I: `a = Jᵢᵀ λ`, the constraint force on the robot (`b` unused);
-/// - Method III: `a = q̇ᵢ`, `b` = derivatives of the robot's independent-velocity slots;
+/// - Method III: `a = q̇ᵢ` (the projected velocity, the position rate), `b = q̈ᵢ = (S ẇ + γ)ᵢ`
+///   (the velocity rate);
 /// - Method II and free groups: unused.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 #[repr(C)]
@@ -149,6 +151,11 @@ pub trait Method {
     /// Reciprocal 1-norm condition number of the matrix factored in the last evaluation
     /// (`J M⁻¹ Jᵀ` for Method I, `J_d` for Method III); `None` if the method factors nothing.
     fn last_rcond(&self) -> Option<f64>;
+    /// Method III: the choices of independent coordinates made so far (the initial one and
+    /// every re-pick); `None` for the other methods.
+    fn repicks(&self) -> Option<&Repicks> {
+        None
+    }
 }
 
 /// The split form of a method: what each robot computes and what the coordinator computes.

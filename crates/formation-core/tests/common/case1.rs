@@ -5,7 +5,7 @@ use formation_core::field::{Drive, Field, PowerAttraction, Term};
 use formation_core::formation::{Edge, Formation, Schedule};
 use formation_core::integrate::Integrator;
 use formation_core::method::{
-    Composed, Lagrange, LagrangeParams, Method, MethodKind, Penalty, PenaltyParams, Projection,
+    Composed, Independent, Lagrange, LagrangeParams, Method, MethodKind, Penalty, PenaltyParams, Projection,
     ProjectionParams, RobotInit,
 };
 use formation_core::problem::Problem;
@@ -63,8 +63,16 @@ pub fn method(p: &Problem, kind: MethodKind, split: bool) -> Box<dyn Method> {
             wrap(Penalty::new(p, PenaltyParams { k_s: vec![10.0; 3], k_d: vec![0.0; 3] }).unwrap(), split, 3)
         }
         MethodKind::Projection => wrap(
-            Projection::new(p, ProjectionParams { sigma: 10.0, independent: vec![0, 1, 2], rcond_min: 1e-5 })
-                .unwrap(),
+            Projection::new(
+                p,
+                ProjectionParams {
+                    sigma: 10.0,
+                    independent: Independent::Fixed(vec![0, 1, 2]),
+                    rcond_min: 1e-5,
+                    repick_below: 5e-2,
+                },
+            )
+            .unwrap(),
             split,
             3,
         ),

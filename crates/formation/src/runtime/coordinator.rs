@@ -132,6 +132,9 @@ pub fn run(spec: &RunSpec, out: &Path) -> Result<u8> {
         },
     };
     let mut summary = summary_json(&sc, kind, json!("multi-process"), &outcome, wall, &traj_path);
+    if let Some(r) = method.repicks() {
+        summary["choice"] = crate::run::choice_json(r, &sc.names);
+    }
     if let End::Peer { robot, message } = &end {
         summary["status"] = json!("failed");
         summary["error"] =

@@ -329,11 +329,30 @@ fn zero_gains() -> Gains {
 pub struct ProjectionCfg {
     /// Baumgarte σ.
     pub sigma: f64,
-    /// Independent coordinates, e.g. ["A.x", "A.y", "B.x"].
-    pub independent: Vec<String>,
+    /// Independent coordinates: "auto" (the default: chosen from the positions, re-chosen when
+    /// J_d's conditioning degrades) or a list, e.g. ["A.x", "A.y", "B.x"].
+    #[serde(default = "auto")]
+    pub independent: IndependentCfg,
     /// Smallest accepted rcond of J_d.
     #[serde(default = "default_rcond_min")]
     pub rcond_min: f64,
+    /// With "auto": re-pick at a step start when the estimated rcond of J_d is below this.
+    #[serde(default)]
+    pub repick_below: Option<f64>,
+}
+
+/// `independent = "auto"` or `independent = ["A.x", …]`.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(untagged)]
+pub enum IndependentCfg {
+    /// A keyword; only "auto" is valid.
+    Keyword(String),
+    /// Coordinates `<robot>.x` / `<robot>.y`.
+    List(Vec<String>),
+}
+
+fn auto() -> IndependentCfg {
+    IndependentCfg::Keyword("auto".into())
 }
 
 /// Default threshold on the reciprocal condition number: a factored matrix that amplifies

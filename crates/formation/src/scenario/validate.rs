@@ -7,7 +7,9 @@ use formation_core::field::{
 };
 use formation_core::formation::{Edge, Formation, Schedule};
 use formation_core::integrate::Integrator;
-use formation_core::method::{LagrangeParams, MethodKind, PenaltyParams, ProjectionParams, RobotInit};
+use formation_core::method::{
+    Independent, LagrangeParams, MethodKind, PenaltyParams, ProjectionParams, RobotInit, DEFAULT_REPICK_BELOW,
+};
 use formation_core::problem::Problem;
 use formation_core::robot::{Robot, RobotModel};
 use formation_core::sim::SimConfig;
@@ -544,34 +546,29 @@ pub(super) fn validate(file: &ScenarioFile) -> Result<ValidParts, Vec<Issue>> {
     let projection = methods.projection.as_ref().map(|p| {
         c.positive("methods.projection.sigma", p.sigma);
         rcond(&mut c, "methods.projection.rcond_min", p.rcond_min);
-        let want = (2 * n).saturating_sub(m);
-        if p.independent.len() != want {
+        let repick_below = p.repick_below.unwrap_or(DEFAULT_REPICK_BELOW);
+        if !(repick_below.is_finite() && repick_below >= p.rcond_min && repick_below < 1.0) {
             c.add(
-                "methods.projection.independent",
-                format!("lists {} coordinates; 2n − m = {want}", p.independent.len()),
+                "methods.projection.repick_below",
+                format!("{repick_below} is outside [rcond_min, 1) = [{}, 1)", p.rcond_min),
                 format!(
-                    "list exactly {want} coordinates such as \"{}.x\"",
-                    names.first().map(String::as_str).unwrap_or("A")
+                    "give a threshold between rcond_min and 1, such as the default {DEFAULT_REPICK_BELOW}"
                 ),
             );
         }
-        let mut idx = Vec::new();
-        for (k, s) in p.independent.iter().enumerate() {
-            match coordinate(&names, s) {
-                Some(i) if idx.contains(&i) => c.add(
-                    format!("methods.projection.independent[{k}]"),
-                    format!("\"{s}\" is listed twice"),
-                    "list each coordinate once",
-                ),
-                Some(i) => idx.push(i),
-                None => c.add(
-                    format!("methods.projection.independent[{k}]"),
-                    format!("\"{s}\" is not a coordinate"),
-                    "write <robot name>.x or <robot name>.y",
-                ),
+        let independent = match &p.independent {
+            IndependentCfg::Keyword(k) if k == "auto" => Independent::Auto,
+            IndependentCfg::Keyword(k) => {
+                c.add(
+                    "methods.projection.independent",
+                    format!("\"{k}\" is neither \"auto\" nor a list of coordinates"),
+                    "write independent = \"auto\" or a list such as [\"A.x\", \"A.y\", \"B.x\"]",
+                );
+                Independent::Auto
             }
-        }
-        ProjectionParams { sigma: p.sigma, independent: idx, rcond_min: p.rcond_min }
+            IndependentCfg::List(list) => Independent::Fixed(fixed_independent(&mut c, list, &names, n, m)),
+        };
+        ProjectionParams { sigma: p.sigma, independent, rcond_min: p.rcond_min, repick_below }
     });
     if let Some(dm) = default_method {
         check_method_fits(&mut c, "scenario.method", dm, m, file);
@@ -678,6 +675,38 @@ impl IssueSink for Vec<Issue> {
     fn issue(&mut self, field: impl Into<String>, problem: impl Into<String>, fix: impl Into<String>) {
         self.push(Issue { field: field.into(), problem: problem.into(), fix: fix.into() })
     }
+}
+
+/// A fixed list of independent coordinates: `2n − m` of them, each a coordinate, none twice.
+fn fixed_independent(c: &mut Check, list: &[String], names: &[String], n: usize, m: usize) -> Vec<usize> {
+    let want = (2 * n).saturating_sub(m);
+    if list.len() != want {
+        c.add(
+            "methods.projection.independent",
+            format!("lists {} coordinates; 2n − m = {want}", list.len()),
+            format!(
+                "list exactly {want} coordinates such as \"{}.x\"",
+                names.first().map(String::as_str).unwrap_or("A")
+            ),
+        );
+    }
+    let mut idx = Vec::new();
+    for (k, s) in list.iter().enumerate() {
+        match coordinate(&names, s) {
+            Some(i) if idx.contains(&i) => c.add(
+                format!("methods.projection.independent[{k}]"),
+                format!("\"{s}\" is listed twice"),
+                "list each coordinate once",
+            ),
+            Some(i) => idx.push(i),
+            None => c.add(
+                format!("methods.projection.independent[{k}]"),
+                format!("\"{s}\" is not a coordinate"),
+                "write <robot name>.x or <robot name>.y",
+            ),
+        }
+    }
+    idx
 }
 
 fn rcond(c: &mut Check, field: &str, r: f64) {

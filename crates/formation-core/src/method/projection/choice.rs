@@ -1,0 +1,229 @@
+//! Choosing Method III's independent coordinates, and the record of the choices a run made.
+//!
+//! `J_d` (the columns of `J` of the dependent coordinates) is invertible exactly when the rows of
+//! a null-space basis `N` of `J` at the independent coordinates are (`J S = 0` with
+//! `S = [I; −J_d⁻¹ J_ind]` spans the null space, so `N = S N_ind`). By the CS decomposition, if
+//! `J = R Vᵀ` with orthonormal `V` and `N` orthonormal, the singular values of `V_d` that are
+//! not 1 are those of `N_ind`, so `κ(J_d) ≤ κ(J) / σ_min(N_ind)`: a well-conditioned choice is
+//! a set of rows of `N` of large volume.
+//!
+//! For a minimally rigid formation (`m = 2n − 3`, rank `m`) the null space is the rigid motions,
+//! known in closed form and orthogonal once centred: translations `(1, 0, 1, 0, …)/√n`,
+//! `(0, 1, 0, 1, …)/√n` and the rotation `(−(yᵢ − ȳ), xᵢ − x̄, …)/ρ`. Greedy volume maximization
+//! (column-pivoted QR of `Nᵀ`, 3 × 2n) then picks the three coordinates in O(n). Other formations
+//! (`2n − m > 3`) use column-pivoted QR of `J` itself (O(m² n)): its pivots are the dependent
+//! columns. Either way the choice is a pure function of the positions.
+
+use crate::Vec2;
+
+/// Picks `k = 2n − m` independent coordinates (indices into `(x₁, y₁, x₂, …)`) at positions `q`,
+/// sorted ascending. `jac` is scratch for the general case (`m × 2n`, filled here).
+pub fn pick(q: &[Vec2], edges: &[(usize, usize)], k: usize, jac: &mut Vec<f64>) -> Vec<usize> {
+    let mut ind = if k == 3 { pick_rigid(q) } else { pick_qr(q, edges, jac) };
+    ind.sort_unstable();
+    ind
+}
+
+/// Three coordinates of largest volume in the rigid-motion basis.
+fn pick_rigid(q: &[Vec2]) -> Vec<usize> {
+    let n = q.len() as f64;
+    let c = q.iter().fold(Vec2::zeros(), |a, p| a + p) / n;
+    let rho = q.iter().map(|p| (p - c).norm_squared()).sum::<f64>().sqrt().max(f64::MIN_POSITIVE);
+    let t = 1.0 / n.sqrt();
+    let row = |coord: usize| -> [f64; 3] {
+        let d = q[coord / 2] - c;
+        if coord % 2 == 0 {
+            [t, 0.0, -d.y / rho]
+        } else {
+            [0.0, t, d.x / rho]
+        }
+    };
+    let mut basis: Vec<[f64; 3]> = Vec::with_capacity(3);
+    let mut chosen = Vec::with_capacity(3);
+    for _ in 0..3 {
+        let mut best = (0, -1.0);
+        for coord in 0..2 * q.len() {
+            if chosen.contains(&coord) {
+                continue;
+            }
+            let mut r = row(coord);
+            for b in &basis {
+                let dot = r[0] * b[0] + r[1] * b[1] + r[2] * b[2];
+                for a in 0..3 {
+                    r[a] -= dot * b[a];
+                }
+            }
+            let norm2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+            if norm2 > best.1 {
+                best = (coord, norm2);
+            }
+        }
+        let (coord, norm2) = best;
+        let mut r = row(coord);
+        for b in &basis {
+            let dot = r[0] * b[0] + r[1] * b[1] + r[2] * b[2];
+            for a in 0..3 {
+                r[a] -= dot * b[a];
+            }
+        }
+        let s = norm2.sqrt().max(f64::MIN_POSITIVE);
+        basis.push([r[0] / s, r[1] / s, r[2] / s]);
+        chosen.push(coord);
+    }
+    chosen
+}
+
+/// Column-pivoted (modified Gram–Schmidt) QR of `J`: the `m` pivot columns are dependent.
+fn pick_qr(q: &[Vec2], edges: &[(usize, usize)], jac: &mut Vec<f64>) -> Vec<usize> {
+    let (m, cols) = (edges.len(), 2 * q.len());
+    // Column-major: column c is jac[c * m..(c + 1) * m].
+    jac.clear();
+    jac.resize(m * cols, 0.0);
+    for (a, &(i, j)) in edges.iter().enumerate() {
+        let d = (q[i] - q[j]) * 2.0;
+        jac[(2 * i) * m + a] = d.x;
+        jac[(2 * i + 1) * m + a] = d.y;
+        jac[(2 * j) * m + a] = -d.x;
+        jac[(2 * j + 1) * m + a] = -d.y;
+    }
+    let mut dep = vec![false; cols];
+    let mut norm2: Vec<f64> =
+        (0..cols).map(|c| jac[c * m..(c + 1) * m].iter().map(|v| v * v).sum()).collect();
+    for _ in 0..m {
+        let Some(p) = (0..cols).filter(|&c| !dep[c]).max_by(|&a, &b| norm2[a].total_cmp(&norm2[b])) else {
+            break;
+        };
+        dep[p] = true;
+        let s = norm2[p].sqrt();
+        if s == 0.0 {
+            continue;
+        }
+        let (lo, hi) = jac.split_at_mut(p * m);
+        let (piv, hi) = hi.split_at_mut(m);
+        piv.iter_mut().for_each(|v| *v /= s);
+        for (c, col) in
+            lo.chunks_mut(m).enumerate().chain(hi.chunks_mut(m).enumerate().map(|(c, x)| (c + p + 1, x)))
+        {
+            if dep[c] {
+                continue;
+            }
+            let dot: f64 = col.iter().zip(piv.iter()).map(|(a, b)| a * b).sum();
+            col.iter_mut().zip(piv.iter()).for_each(|(a, b)| *a -= dot * b);
+            norm2[c] = col.iter().map(|v| v * v).sum();
+        }
+    }
+    (0..cols).filter(|&c| !dep[c]).collect()
+}
+
+/// Reverse Cuthill–McKee order of the robots in the constraint graph (a small-profile order for
+/// the sparse factorization of `J_d`): `rank[r]` is robot `r`'s position.
+pub fn rcm_rank(n: usize, edges: &[(usize, usize)]) -> Vec<usize> {
+    let mut adj = vec![Vec::new(); n];
+    for &(i, j) in edges {
+        adj[i].push(j);
+        adj[j].push(i);
+    }
+    for a in &mut adj {
+        a.sort_by_key(|&r| (0, r));
+    }
+    let deg: Vec<usize> = adj.iter().map(Vec::len).collect();
+    let mut order = Vec::with_capacity(n);
+    let mut seen = vec![false; n];
+    while order.len() < n {
+        let start = (0..n).filter(|&r| !seen[r]).min_by_key(|&r| (deg[r], r)).expect("unvisited robot");
+        seen[start] = true;
+        let mut head = order.len();
+        order.push(start);
+        while head < order.len() {
+            let r = order[head];
+            head += 1;
+            let mut next: Vec<usize> = adj[r].iter().copied().filter(|&s| !seen[s]).collect();
+            next.sort_by_key(|&s| (deg[s], s));
+            next.dedup();
+            for s in next {
+                seen[s] = true;
+                order.push(s);
+            }
+        }
+    }
+    let mut rank = vec![0; n];
+    for (pos, &r) in order.iter().rev().enumerate() {
+        rank[r] = pos;
+    }
+    rank
+}
+
+/// Capacity of [`Repicks`]: the first this many re-picks are kept in full, all are counted.
+pub const REPICK_CAPACITY: usize = 64;
+
+/// One change of the independent coordinates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Repick<'a> {
+    /// Time of the step start at which it happened.
+    pub t: f64,
+    /// Estimated rcond of `J_d` under the old choice (0 if its factorization broke down).
+    pub rcond_before: f64,
+    /// Estimated rcond under the new choice.
+    pub rcond_after: f64,
+    /// The new independent coordinates.
+    pub independent: &'a [usize],
+}
+
+/// The choices of a run: the initial one and every re-pick (fixed capacity, no allocation after
+/// construction).
+#[derive(Debug, Clone)]
+pub struct Repicks {
+    k: usize,
+    initial: Vec<usize>,
+    count: usize,
+    t: Vec<f64>,
+    rcond: Vec<(f64, f64)>,
+    choices: Vec<usize>,
+}
+
+impl Repicks {
+    pub(super) fn new(k: usize) -> Self {
+        Self {
+            k,
+            initial: Vec::with_capacity(k),
+            count: 0,
+            t: Vec::with_capacity(REPICK_CAPACITY),
+            rcond: Vec::with_capacity(REPICK_CAPACITY),
+            choices: Vec::with_capacity(REPICK_CAPACITY * k),
+        }
+    }
+
+    pub(super) fn set_initial(&mut self, ind: &[usize]) {
+        self.initial.clear();
+        self.initial.extend_from_slice(ind);
+    }
+
+    pub(super) fn push(&mut self, t: f64, before: f64, after: f64, ind: &[usize]) {
+        self.count += 1;
+        if self.t.len() < REPICK_CAPACITY {
+            self.t.push(t);
+            self.rcond.push((before, after));
+            self.choices.extend_from_slice(ind);
+        }
+    }
+
+    /// The first choice (empty before the first evaluation).
+    pub fn initial(&self) -> &[usize] {
+        &self.initial
+    }
+
+    /// How many re-picks happened (may exceed the number kept).
+    pub fn count(&self) -> usize {
+        self.count
+    }
+
+    /// The re-picks kept (the first [`REPICK_CAPACITY`]), in order.
+    pub fn iter(&self) -> impl Iterator<Item = Repick<'_>> + '_ {
+        (0..self.t.len()).map(move |e| Repick {
+            t: self.t[e],
+            rcond_before: self.rcond[e].0,
+            rcond_after: self.rcond[e].1,
+            independent: &self.choices[e * self.k..(e + 1) * self.k],
+        })
+    }
+}
