@@ -493,7 +493,7 @@ impl Method for Projection {
     }
 
     /// Positions as given; velocities projected onto the velocity constraint through the
-    /// (initial) choice: `v = S v_ind + η`.
+    /// (initial) choice: `v = S v_ind + η` (left as given if `J_d` is singular there).
     fn init_state(
         &mut self,
         p: &Problem,
@@ -508,10 +508,13 @@ impl Method for Projection {
         self.load(x);
         let r = self.project(p, at, false);
         self.rcond = rcond;
-        r?;
-        for r in 0..self.n {
-            x[4 * r + 2] = self.qdot[2 * r];
-            x[4 * r + 3] = self.qdot[2 * r + 1];
+        // A choice singular at the start keeps the given velocities: the first evaluation then
+        // fails with the reason, at step 1, like any other numerical failure of the run.
+        if r.is_ok() {
+            for r in 0..self.n {
+                x[4 * r + 2] = self.qdot[2 * r];
+                x[4 * r + 3] = self.qdot[2 * r + 1];
+            }
         }
         Ok(())
     }
