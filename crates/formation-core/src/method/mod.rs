@@ -32,7 +32,7 @@ pub use composed::{Composed, SplitBox};
 pub use error::MethodError;
 pub use lagrange::{Lagrange, LagrangeParams};
 pub use penalty::{Penalty, PenaltyParams};
-pub use projection::choice::{Repick, Repicks};
+pub use projection::choice::{self, Repick, Repicks};
 pub use projection::{Independent, Projection, ProjectionParams, DEFAULT_REPICK_BELOW};
 pub use unconstrained::Unconstrained;
 

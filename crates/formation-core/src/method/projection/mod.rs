@@ -253,6 +253,17 @@ impl Projection {
         &self.ind
     }
 
+    /// The parameters.
+    pub fn params(&self) -> &ProjectionParams {
+        &self.params
+    }
+
+    /// Stored entries of the current factors `L + U` and of `J_d` (0 before the first
+    /// evaluation): the fill of the sparse factorization.
+    pub fn factor_sizes(&self) -> (usize, usize) {
+        (if self.analysed { self.lu.nnz() } else { 0 }, self.pattern.nnz())
+    }
+
     /// The initial choice and every re-pick so far.
     pub fn history(&self) -> &Repicks {
         &self.history
