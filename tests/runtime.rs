@@ -210,6 +210,32 @@ fn three_agents_equal_formation_run_for_every_method_in_cases_1_to_3() {
 }
 
 #[test]
+fn auto_choice_multi_process_equals_formation_run_re_picks_included() {
+    // turn360: Method III re-picks its independent coordinates several times; the coordinator
+    // does the re-picks, the agents never need the choice, the trajectory book only reads state.
+    let _serial = serial();
+    let work = tempfile::tempdir().unwrap();
+    let s = config("turn360.toml");
+    let s = s.to_str().unwrap();
+    let (mp, sp) = (work.path().join("mp"), work.path().join("sp"));
+    let run = unique("turn");
+    let (st, out, err) = run_to(
+        &["launch", s, "--method", "projection", "--out", mp.to_str().unwrap(), "--run", &run],
+        Duration::from_secs(120),
+    );
+    assert!(st.success(), "{st}\n{out}\n{err}");
+    let (st, _, err) = run_to(&["run", s, "-q", "--out", sp.to_str().unwrap()], Duration::from_secs(60));
+    assert!(st.success(), "{err}");
+    let (a, b) = (summary(&mp), summary(&sp));
+    assert!(b["choice"]["repicks"].as_u64().unwrap() >= 2, "{}", b["choice"]);
+    assert_eq!(a["choice"], b["choice"], "the same re-picks");
+    assert_eq!(a["metrics"], b["metrics"], "the same metrics, to the bit");
+    let d = max_position_difference(&mp.join("trajectory.csv"), &sp.join("trajectory.csv"), 3);
+    assert_eq!(d, 0.0, "multi-process differs from formation run by {d:e}");
+    assert!(leftovers(&run).is_empty());
+}
+
+#[test]
 fn ten_robots_run_to_the_end_under_penalty_and_projection() {
     let _serial = serial();
     let work = tempfile::tempdir().unwrap();

@@ -152,6 +152,34 @@ fn projection_needs_2n_minus_m_known_coordinates() {
 }
 
 #[test]
+fn projection_independent_is_auto_or_a_list_and_repick_below_in_range() {
+    rejects(
+        r#"independent = ["A.x", "A.y", "B.x"]"#,
+        r#"independent = "best""#,
+        "methods.projection.independent",
+        "neither \"auto\" nor a list",
+    );
+    rejects(
+        r#"independent = ["A.x", "A.y", "B.x"]"#,
+        "independent = \"auto\"\nrepick_below = 1e-7",
+        "methods.projection.repick_below",
+        "outside [rcond_min, 1)",
+    );
+    rejects(
+        r#"independent = ["A.x", "A.y", "B.x"]"#,
+        "independent = \"auto\"\nrepick_below = 1.5",
+        "methods.projection.repick_below",
+        "outside [rcond_min, 1)",
+    );
+    // "auto", and the default when the field is left out.
+    for replacement in ["independent = \"auto\"\nrepick_below = 0.1", ""] {
+        let text = base().replacen(r#"independent = ["A.x", "A.y", "B.x"]"#, replacement, 1);
+        let sc = Scenario::from_str(&text, Path::new("auto.toml")).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(sc.projection.unwrap().independent, formation_core::method::Independent::Auto);
+    }
+}
+
+#[test]
 fn unknown_fields_are_rejected_with_their_location() {
     rejects("k_f = 10.0", "k_f = 10.0\nk_g = 3.0", "line ", "unknown field `k_g`");
 }

@@ -546,7 +546,7 @@ pub(super) fn validate(file: &ScenarioFile) -> Result<ValidParts, Vec<Issue>> {
     let projection = methods.projection.as_ref().map(|p| {
         c.positive("methods.projection.sigma", p.sigma);
         rcond(&mut c, "methods.projection.rcond_min", p.rcond_min);
-        let repick_below = p.repick_below.unwrap_or(DEFAULT_REPICK_BELOW);
+        let repick_below = p.repick_below.unwrap_or(DEFAULT_REPICK_BELOW.max(p.rcond_min));
         if !(repick_below.is_finite() && repick_below >= p.rcond_min && repick_below < 1.0) {
             c.add(
                 "methods.projection.repick_below",
