@@ -59,10 +59,14 @@ pub enum Independent {
     Fixed(Vec<usize>),
 }
 
-/// Default `repick_below`: re-pick once the estimated rcond of `J_d` falls under 5 × 10⁻² (chosen
-/// by measurement: the automatic choice of chapter 7 case 2 and of a turning triangle starts at
-/// rcond 0.1–0.3, a fixed choice meets its singularity within a few steps of crossing 10⁻², and
-/// 5 × 10⁻² is also where the split test needs rcond for 10⁻¹² agreement).
+/// Default `repick_below`: re-pick once the estimated rcond of `J_d` falls under 5 × 10⁻².
+/// Measured on `turn360` (a triangle turning 495°): the best choice's rcond is 0.25–0.45 at
+/// every orientation; thresholds from 10⁻² to 10⁻¹ all give the same 5 re-picks at round-off
+/// formation error (3 × 10⁻¹⁵), 2 × 10⁻³ lets the error grow to 2.6 × 10⁻¹⁴, and 0.2 / 0.3
+/// re-pick 8 / 16 times for nothing. 5 × 10⁻² sits a factor 5 below the worst best choice and
+/// 5000 above the default `rcond_min`; it is also where the split ≡ centralized test needs
+/// rcond for 10⁻¹² agreement. Chapter 7 case 2 never re-picks (its automatic choice stays
+/// above 0.23).
 pub const DEFAULT_REPICK_BELOW: f64 = 5e-2;
 
 /// Re-analyse the static pivot order at a step start when the pivot quality falls below this.
