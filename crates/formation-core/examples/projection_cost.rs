@@ -71,17 +71,20 @@ fn main() {
         )
         .unwrap();
         // Choice.
-        let mut scratch = Vec::new();
+        let mut picker = choice::Picker::default();
+        let mut picked = Vec::new();
         let t0 = Clock::now();
         let reps = 20;
         for _ in 0..reps {
-            std::hint::black_box(choice::pick(&q, &edges, 3, &mut scratch));
+            picker.pick(&q, &edges, 3, &mut picked);
+            std::hint::black_box(&picked);
         }
         let pick = t0.elapsed().as_secs_f64() / reps as f64;
         // The general path (used when 2n − m > 3), timed on the same J.
         let qr = if n <= 300 {
             let t0 = Clock::now();
-            std::hint::black_box(choice::pick(&q, &edges, 4, &mut scratch));
+            picker.pick(&q, &edges, 4, &mut picked);
+            std::hint::black_box(&picked);
             format!("{:>10.3} ms", t0.elapsed().as_secs_f64() * 1e3)
         } else {
             "  (skipped)  ".into()

@@ -60,6 +60,11 @@ pub struct SparseLu {
     diag: Vec<f64>,
     /// Dense row accumulator indexed by original column, kept at zero between rows.
     w: Vec<f64>,
+    // Scratch of the analysis, kept so that re-analysing allocates only if the fill grows.
+    step_of: Vec<usize>,
+    in_row: Vec<bool>,
+    cols: Vec<usize>,
+    heap: BinaryHeap<Reverse<usize>>,
 }
 
 impl SparseLu {
@@ -100,10 +105,52 @@ impl SparseLu {
         self.l_ptr.push(0);
         self.u_ptr.push(0);
         // step_of[c]: the step that pivoted column c (usize::MAX while unpivoted).
-        let mut step_of = vec![usize::MAX; n];
-        let mut in_row = vec![false; n];
-        let mut cols: Vec<usize> = Vec::new();
-        let mut heap = BinaryHeap::new();
+        let mut step_of = std::mem::take(&mut self.step_of);
+        let mut in_row = std::mem::take(&mut self.in_row);
+        let mut cols = std::mem::take(&mut self.cols);
+        let mut heap = std::mem::take(&mut self.heap);
+        step_of.clear();
+        step_of.resize(n, usize::MAX);
+        in_row.clear();
+        in_row.resize(n, false);
+        heap.clear();
+        let result = self.eliminate(
+            pattern,
+            val,
+            row_order,
+            col_rank,
+            &mut step_of,
+            &mut in_row,
+            &mut cols,
+            &mut heap,
+        );
+        self.step_of = step_of;
+        self.in_row = in_row;
+        self.cols = cols;
+        self.heap = heap;
+        // Room for twice this fill: a re-analysis (new pivots as the matrix drifts) then
+        // allocates nothing unless its fill more than doubles.
+        for v in [&mut self.l_step, &mut self.u_col] {
+            v.reserve(v.len().max(2 * n));
+        }
+        for v in [&mut self.l_val, &mut self.u_val] {
+            v.reserve(v.len().max(2 * n));
+        }
+        result
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn eliminate(
+        &mut self,
+        pattern: &Pattern,
+        val: &[f64],
+        row_order: &[usize],
+        col_rank: &[usize],
+        step_of: &mut [usize],
+        in_row: &mut [bool],
+        cols: &mut Vec<usize>,
+        heap: &mut BinaryHeap<Reverse<usize>>,
+    ) -> Result<(), FactorError> {
         for (i, &r) in row_order.iter().enumerate() {
             cols.clear();
             for e in pattern.ptr[r]..pattern.ptr[r + 1] {
@@ -152,7 +199,7 @@ impl SparseLu {
             let pivot = match pick {
                 Some(c) if amax > 0.0 && amax.is_finite() => c,
                 _ => {
-                    for &c in &cols {
+                    for &c in cols.iter() {
                         self.w[c] = 0.0;
                         in_row[c] = false;
                     }
@@ -162,7 +209,7 @@ impl SparseLu {
             self.pcol.push(pivot);
             step_of[pivot] = i;
             self.diag.push(self.w[pivot]);
-            for &c in &cols {
+            for &c in cols.iter() {
                 if step_of[c] == usize::MAX {
                     self.u_col.push(c);
                     self.u_val.push(self.w[c]);

@@ -14,9 +14,17 @@ struct Counting;
 
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    /// Only the test's own thread is counted: the test harness's threads allocate whenever
+    /// they like (seen as 4 stray allocations on a loaded machine).
+    static COUNTED: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        if COUNTED.try_with(|c| c.get()).unwrap_or(false) {
+            ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        }
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
@@ -29,6 +37,8 @@ static GLOBAL: Counting = Counting;
 
 #[test]
 fn stepping_and_sampling_do_not_allocate() {
+    // One test function: the counter is global.
+    COUNTED.with(|c| c.set(true));
     for kind in [MethodKind::Lagrange, MethodKind::Penalty, MethodKind::Projection] {
         for split in [true, false] {
             let (p, init) = case1::problem();
@@ -50,5 +60,39 @@ fn stepping_and_sampling_do_not_allocate() {
                 if split { "split" } else { "centralized" }
             );
         }
+    }
+    method_iii_auto_choice_does_not_allocate_while_it_keeps_its_choice();
+}
+
+fn method_iii_auto_choice_does_not_allocate_while_it_keeps_its_choice() {
+    use formation_core::method::{Composed, Independent, Method, Projection, ProjectionParams};
+    // repick_below = 0.99: every step start asks for a new choice (rcond is always below), the
+    // best choice stays the same as the triangle slides down the well, and nothing is allocated.
+    for split in [true, false] {
+        let (p, init) = case1::problem();
+        let params = ProjectionParams {
+            sigma: 10.0,
+            independent: Independent::Auto,
+            rcond_min: 1e-5,
+            repick_below: 0.99,
+        };
+        let inner = Projection::new(&p, params).unwrap();
+        let m: Box<dyn Method> = if split { Box::new(Composed::new(inner, 3)) } else { Box::new(inner) };
+        let mut sim = Simulation::new(p, m, &init, case1::config()).unwrap();
+        sim.advance().unwrap();
+        let before = ALLOCATIONS.load(Ordering::SeqCst);
+        for _ in 0..500 {
+            sim.sample().unwrap();
+            assert!(sim.advance().unwrap());
+        }
+        let n = ALLOCATIONS.load(Ordering::SeqCst) - before;
+        let repicks = sim.method().repicks().unwrap().count();
+        assert_eq!(repicks, 0, "the choice changed, so this test measured nothing");
+        assert_eq!(
+            n,
+            0,
+            "Method III auto ({}) allocated {n} times in 500 steps",
+            if split { "split" } else { "centralized" }
+        );
     }
 }

@@ -16,16 +16,76 @@
 
 use crate::Vec2;
 
-/// Picks `k = 2n − m` independent coordinates (indices into `(x₁, y₁, x₂, …)`) at positions `q`,
-/// sorted ascending. `jac` is scratch for the general case (`m × 2n`, filled here).
-pub fn pick(q: &[Vec2], edges: &[(usize, usize)], k: usize, jac: &mut Vec<f64>) -> Vec<usize> {
-    let mut ind = if k == 3 { pick_rigid(q) } else { pick_qr(q, edges, jac) };
-    ind.sort_unstable();
-    ind
+/// Picks independent coordinates; keeps its scratch so that picking again allocates nothing.
+#[derive(Debug, Clone, Default)]
+pub struct Picker {
+    jac: Vec<f64>,
+    norm2: Vec<f64>,
+    dep: Vec<bool>,
 }
 
-/// Three coordinates of largest volume in the rigid-motion basis.
-fn pick_rigid(q: &[Vec2]) -> Vec<usize> {
+impl Picker {
+    /// Writes the `k = 2n − m` independent coordinates (indices into `(x₁, y₁, x₂, …)`) at
+    /// positions `q` into `out`, sorted ascending.
+    pub fn pick(&mut self, q: &[Vec2], edges: &[(usize, usize)], k: usize, out: &mut Vec<usize>) {
+        out.clear();
+        if k == 3 {
+            out.extend_from_slice(&pick_rigid(q));
+        } else {
+            self.pick_qr(q, edges, out);
+        }
+        out.sort_unstable();
+    }
+
+    /// Column-pivoted (modified Gram–Schmidt) QR of `J`: the `m` pivot columns are dependent.
+    fn pick_qr(&mut self, q: &[Vec2], edges: &[(usize, usize)], out: &mut Vec<usize>) {
+        let (m, cols) = (edges.len(), 2 * q.len());
+        // Column-major: column c is jac[c * m..(c + 1) * m].
+        let jac = &mut self.jac;
+        jac.clear();
+        jac.resize(m * cols, 0.0);
+        for (a, &(i, j)) in edges.iter().enumerate() {
+            let d = (q[i] - q[j]) * 2.0;
+            jac[(2 * i) * m + a] = d.x;
+            jac[(2 * i + 1) * m + a] = d.y;
+            jac[(2 * j) * m + a] = -d.x;
+            jac[(2 * j + 1) * m + a] = -d.y;
+        }
+        let (dep, norm2) = (&mut self.dep, &mut self.norm2);
+        dep.clear();
+        dep.resize(cols, false);
+        norm2.clear();
+        norm2.extend((0..cols).map(|c| jac[c * m..(c + 1) * m].iter().map(|v| v * v).sum::<f64>()));
+        for _ in 0..m {
+            let Some(p) = (0..cols).filter(|&c| !dep[c]).max_by(|&a, &b| norm2[a].total_cmp(&norm2[b]))
+            else {
+                break;
+            };
+            dep[p] = true;
+            let s = norm2[p].sqrt();
+            if s == 0.0 {
+                continue;
+            }
+            let (lo, hi) = jac.split_at_mut(p * m);
+            let (piv, hi) = hi.split_at_mut(m);
+            piv.iter_mut().for_each(|v| *v /= s);
+            let rest =
+                lo.chunks_mut(m).enumerate().chain(hi.chunks_mut(m).enumerate().map(|(c, x)| (c + p + 1, x)));
+            for (c, col) in rest {
+                if dep[c] {
+                    continue;
+                }
+                let dot: f64 = col.iter().zip(piv.iter()).map(|(a, b)| a * b).sum();
+                col.iter_mut().zip(piv.iter()).for_each(|(a, b)| *a -= dot * b);
+                norm2[c] = col.iter().map(|v| v * v).sum();
+            }
+        }
+        out.extend((0..cols).filter(|&c| !dep[c]));
+    }
+}
+
+/// Three coordinates of largest volume in the rigid-motion basis (greedy, O(n), no allocation).
+fn pick_rigid(q: &[Vec2]) -> [usize; 3] {
     let n = q.len() as f64;
     let c = q.iter().fold(Vec2::zeros(), |a, p| a + p) / n;
     let rho = q.iter().map(|p| (p - c).norm_squared()).sum::<f64>().sqrt().max(f64::MIN_POSITIVE);
@@ -38,81 +98,37 @@ fn pick_rigid(q: &[Vec2]) -> Vec<usize> {
             [0.0, t, d.x / rho]
         }
     };
-    let mut basis: Vec<[f64; 3]> = Vec::with_capacity(3);
-    let mut chosen = Vec::with_capacity(3);
-    for _ in 0..3 {
-        let mut best = (0, -1.0);
-        for coord in 0..2 * q.len() {
-            if chosen.contains(&coord) {
-                continue;
-            }
+    let mut basis = [[0.0; 3]; 3];
+    let mut chosen = [usize::MAX; 3];
+    for step in 0..3 {
+        let reduce = |coord: usize| {
             let mut r = row(coord);
-            for b in &basis {
+            for b in &basis[..step] {
                 let dot = r[0] * b[0] + r[1] * b[1] + r[2] * b[2];
                 for a in 0..3 {
                     r[a] -= dot * b[a];
                 }
             }
+            r
+        };
+        let mut best = (0, -1.0);
+        for coord in 0..2 * q.len() {
+            if chosen[..step].contains(&coord) {
+                continue;
+            }
+            let r = reduce(coord);
             let norm2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
             if norm2 > best.1 {
                 best = (coord, norm2);
             }
         }
         let (coord, norm2) = best;
-        let mut r = row(coord);
-        for b in &basis {
-            let dot = r[0] * b[0] + r[1] * b[1] + r[2] * b[2];
-            for a in 0..3 {
-                r[a] -= dot * b[a];
-            }
-        }
+        let r = reduce(coord);
         let s = norm2.sqrt().max(f64::MIN_POSITIVE);
-        basis.push([r[0] / s, r[1] / s, r[2] / s]);
-        chosen.push(coord);
+        basis[step] = [r[0] / s, r[1] / s, r[2] / s];
+        chosen[step] = coord;
     }
     chosen
-}
-
-/// Column-pivoted (modified Gram–Schmidt) QR of `J`: the `m` pivot columns are dependent.
-fn pick_qr(q: &[Vec2], edges: &[(usize, usize)], jac: &mut Vec<f64>) -> Vec<usize> {
-    let (m, cols) = (edges.len(), 2 * q.len());
-    // Column-major: column c is jac[c * m..(c + 1) * m].
-    jac.clear();
-    jac.resize(m * cols, 0.0);
-    for (a, &(i, j)) in edges.iter().enumerate() {
-        let d = (q[i] - q[j]) * 2.0;
-        jac[(2 * i) * m + a] = d.x;
-        jac[(2 * i + 1) * m + a] = d.y;
-        jac[(2 * j) * m + a] = -d.x;
-        jac[(2 * j + 1) * m + a] = -d.y;
-    }
-    let mut dep = vec![false; cols];
-    let mut norm2: Vec<f64> =
-        (0..cols).map(|c| jac[c * m..(c + 1) * m].iter().map(|v| v * v).sum()).collect();
-    for _ in 0..m {
-        let Some(p) = (0..cols).filter(|&c| !dep[c]).max_by(|&a, &b| norm2[a].total_cmp(&norm2[b])) else {
-            break;
-        };
-        dep[p] = true;
-        let s = norm2[p].sqrt();
-        if s == 0.0 {
-            continue;
-        }
-        let (lo, hi) = jac.split_at_mut(p * m);
-        let (piv, hi) = hi.split_at_mut(m);
-        piv.iter_mut().for_each(|v| *v /= s);
-        for (c, col) in
-            lo.chunks_mut(m).enumerate().chain(hi.chunks_mut(m).enumerate().map(|(c, x)| (c + p + 1, x)))
-        {
-            if dep[c] {
-                continue;
-            }
-            let dot: f64 = col.iter().zip(piv.iter()).map(|(a, b)| a * b).sum();
-            col.iter_mut().zip(piv.iter()).for_each(|(a, b)| *a -= dot * b);
-            norm2[c] = col.iter().map(|v| v * v).sum();
-        }
-    }
-    (0..cols).filter(|&c| !dep[c]).collect()
 }
 
 /// Reverse Cuthill–McKee order of the robots in the constraint graph (a small-profile order for

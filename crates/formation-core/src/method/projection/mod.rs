@@ -18,7 +18,7 @@
 //! ODE along the exact flow).
 //!
 //! Choice. `independent` is either a fixed list or [`Independent::Auto`]: the choice of
-//! [`choice::pick`] at the first evaluation, re-picked at the first stage of a step
+//! [`choice::Picker`] at the first evaluation, re-picked at the first stage of a step
 //! (`at.t == at.step_start`, so every stage of a step uses one choice) whenever the estimated
 //! rcond of `J_d` is below `repick_below`. The run still fails with `IllConditioned` if the
 //! best choice is below `rcond_min` (a genuine singularity of `J`, e.g. collinear robots).
@@ -114,7 +114,9 @@ pub struct Projection {
     jd: Vec<f64>,
     lu: SparseLu,
     history: Repicks,
-    pick_scratch: Vec<f64>,
+    picker: choice::Picker,
+    /// The latest pick (compared with the current choice before anything is rebuilt).
+    picked: Vec<usize>,
     // Scratch.
     q: Vec<Vec2>,
     u: Vec<Vec2>,
@@ -224,7 +226,8 @@ impl Projection {
             jd: Vec::with_capacity(4 * m),
             lu: SparseLu::default(),
             history: Repicks::new(k),
-            pick_scratch: Vec::new(),
+            picker: choice::Picker::default(),
+            picked: Vec::with_capacity(k),
             q: vec![Vec2::zeros(); n],
             u: vec![Vec2::zeros(); n],
             w: vec![0.0; k],
@@ -382,20 +385,25 @@ impl Projection {
         let threshold = self.params.rcond_min;
         let auto = self.params.independent == Independent::Auto;
         if !self.chosen {
-            let ind = choice::pick(&self.q, &self.edges, k, &mut self.pick_scratch);
+            self.picker.pick(&self.q, &self.edges, k, &mut self.picked);
+            let ind = std::mem::take(&mut self.picked);
             self.set_choice(&ind);
             self.history.set_initial(&ind);
+            self.picked = ind;
         }
         let step_start = at.t == at.step_start;
         let mut rcond = self.factor(step_start);
         if auto && may_repick && step_start && rcond < self.params.repick_below {
-            let ind = choice::pick(&self.q, &self.edges, k, &mut self.pick_scratch);
-            if ind != self.ind {
-                // w must be re-read under the new choice: the caller loaded v, keep it here.
+            // Picking again allocates nothing; only a different choice is rebuilt (and
+            // analysed, which allocates: once per re-pick).
+            self.picker.pick(&self.q, &self.edges, k, &mut self.picked);
+            if self.picked != self.ind {
+                let ind = std::mem::take(&mut self.picked);
                 self.set_choice(&ind);
                 let before = rcond;
                 rcond = self.factor(true);
                 self.history.push(at.t, before, rcond, &ind);
+                self.picked = ind;
             }
         }
         self.rcond = Some(rcond);
