@@ -153,9 +153,9 @@ impl SparseLu {
     ) -> Result<(), FactorError> {
         for (i, &r) in row_order.iter().enumerate() {
             cols.clear();
-            for e in pattern.ptr[r]..pattern.ptr[r + 1] {
-                let c = pattern.col[e];
-                self.w[c] = val[e];
+            let range = pattern.ptr[r]..pattern.ptr[r + 1];
+            for (&c, &v) in pattern.col[range.clone()].iter().zip(&val[range]) {
+                self.w[c] = v;
                 in_row[c] = true;
                 cols.push(c);
                 if step_of[c] != usize::MAX {
@@ -228,8 +228,9 @@ impl SparseLu {
         let mut quality = f64::INFINITY;
         for i in 0..self.n {
             let r = self.prow[i];
-            for e in pattern.ptr[r]..pattern.ptr[r + 1] {
-                self.w[pattern.col[e]] = val[e];
+            let range = pattern.ptr[r]..pattern.ptr[r + 1];
+            for (&c, &v) in pattern.col[range.clone()].iter().zip(&val[range]) {
+                self.w[c] = v;
             }
             for e in self.l_ptr[i]..self.l_ptr[i + 1] {
                 let j = self.l_step[e];

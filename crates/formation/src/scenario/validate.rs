@@ -692,7 +692,7 @@ fn fixed_independent(c: &mut Check, list: &[String], names: &[String], n: usize,
     }
     let mut idx = Vec::new();
     for (k, s) in list.iter().enumerate() {
-        match coordinate(&names, s) {
+        match coordinate(names, s) {
             Some(i) if idx.contains(&i) => c.add(
                 format!("methods.projection.independent[{k}]"),
                 format!("\"{s}\" is listed twice"),

@@ -92,7 +92,7 @@ fn pick_rigid(q: &[Vec2]) -> [usize; 3] {
     let t = 1.0 / n.sqrt();
     let row = |coord: usize| -> [f64; 3] {
         let d = q[coord / 2] - c;
-        if coord % 2 == 0 {
+        if coord.is_multiple_of(2) {
             [t, 0.0, -d.y / rho]
         } else {
             [0.0, t, d.x / rho]

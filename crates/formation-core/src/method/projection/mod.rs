@@ -407,7 +407,7 @@ impl Projection {
             }
         }
         self.rcond = Some(rcond);
-        if !(rcond >= threshold) || !self.factored {
+        if rcond.is_nan() || rcond < threshold || !self.factored {
             return Err(ill(rcond, threshold));
         }
         // w = v_ind from the full velocities.
