@@ -1,6 +1,7 @@
 //! Formation constraints: which robots keep which distances, and when.
 
 mod constraints;
+pub mod rigidity;
 mod schedule;
 
 pub use constraints::{Edge, EdgeEval, Formation, FormationError};
