@@ -8,6 +8,7 @@ pub mod figures;
 pub mod output;
 pub mod plot;
 pub mod report;
+pub mod rigidity_cmd;
 pub mod run;
 pub mod runtime;
 pub mod scenario;

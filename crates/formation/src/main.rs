@@ -37,7 +37,8 @@ const EXAMPLES: &str = "Examples:
   formation run configs/ch7-case2.toml --method projection --out /tmp/c2
   formation run configs/ch7-case1.toml --method penalty --integrator rk4 --dt 0.0005
   formation plot runs/<run folder>                           # draw a run
-  formation validate configs/*.toml";
+  formation validate configs/*.toml
+  formation rigidity configs/strip10.toml                    # is the formation rigid?";
 
 #[derive(Subcommand, Debug)]
 enum Command {
@@ -199,6 +200,26 @@ enum Command {
     /// larger κ scanned stays without (Rimon–Koditschek: large enough κ always do; smaller ones
     /// need not, and need not in order). --brief prints one line per κ, --csv every point.
     Kappa(formation::field_cmd::KappaArgs),
+    /// Say whether a scenario's constraints hold the formation rigidly, and what to add or remove.
+    ///
+    /// n robots in the plane have 2n degrees of freedom, 3 of them rigid motion, so a rigid
+    /// formation needs at least 2n − 3 independent distance constraints. The (2,3) pebble game
+    /// (Laman's theorem) tells which edges are independent and which are redundant (their ends are
+    /// already held rigidly by earlier edges: they are named), how many degrees of freedom are
+    /// missing, and which short edges would add them. The rank of the rigidity matrix at the
+    /// positions (up to 200 robots) also catches special positions such as three robots on a line,
+    /// which are Laman-rigid but not rigid. Redundant edges make Methods I and III impossible
+    /// (J M⁻¹ Jᵀ and J_d become singular); flexible formations, such as chains, run under every
+    /// method.
+    ///
+    /// With `shape = "initial"` (or a list of points) in [formation] and no edges, the program
+    /// chooses 2n − 3 short, well-conditioned constraints by Henneberg steps; this command prints
+    /// them as an `edges = [...]` block to paste into the file. Exit 2 for an invalid scenario.
+    ///
+    /// Examples:
+    ///   formation rigidity configs/strip10.toml
+    ///   formation rigidity my-team.toml > chosen.txt     # shape = "initial": the chosen edges
+    Rigidity(formation::rigidity_cmd::RigidityArgs),
 }
 
 /// Options of every process of a multi-process run.
@@ -331,6 +352,10 @@ fn main() -> ExitCode {
             }
         }
         Command::Launch { scenario, method, out, rt, run, quiet } => {
+            // The processes load the scenario themselves; its warnings are shown here once.
+            if let Some(w) = Scenario::load(&scenario).ok().and_then(|sc| sc.warning_text()) {
+                eprintln!("{w}");
+            }
             let run = match run.as_deref().map(formation_ipc::RunId::new).transpose() {
                 Ok(r) => r,
                 Err(e) => return report(anyhow::anyhow!("--run: {e}")),
@@ -437,13 +462,18 @@ fn main() -> ExitCode {
             let mut bad = false;
             for s in scenarios {
                 match Scenario::load(&s) {
-                    Ok(sc) => println!(
-                        "{}: ok ({} robots, {} constraints, method {})",
-                        s.display(),
-                        sc.problem.n(),
-                        sc.problem.formation.len(),
-                        sc.default_method.name()
-                    ),
+                    Ok(sc) => {
+                        println!(
+                            "{}: ok ({} robots, {} constraints, method {})",
+                            s.display(),
+                            sc.problem.n(),
+                            sc.problem.formation.len(),
+                            sc.default_method.name()
+                        );
+                        if let Some(w) = sc.warning_text() {
+                            eprintln!("{w}");
+                        }
+                    }
                     Err(e) => {
                         bad = true;
                         eprintln!("{e}");
@@ -470,6 +500,13 @@ fn main() -> ExitCode {
         }
         Command::Field(args) => match formation::field_cmd::field(&args) {
             Ok(()) => ExitCode::SUCCESS,
+            Err(e) => report(e),
+        },
+        Command::Rigidity(args) => match formation::rigidity_cmd::rigidity(&args) {
+            Ok(text) => {
+                print!("{text}");
+                ExitCode::SUCCESS
+            }
             Err(e) => report(e),
         },
         Command::Kappa(args) => match formation::field_cmd::kappa(&args) {

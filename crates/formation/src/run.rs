@@ -52,6 +52,9 @@ pub struct RunResult {
 /// (and in `summary.json`) after the trajectory up to the failure has been written.
 pub fn execute(opts: &RunOptions) -> Result<RunResult> {
     let mut sc = Scenario::load(&opts.scenario)?;
+    if let Some(w) = sc.warning_text() {
+        eprintln!("{w}");
+    }
     if let Some(i) = opts.integrator {
         sc.sim.integrator = i;
     }

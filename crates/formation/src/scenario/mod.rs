@@ -1,11 +1,13 @@
 //! Scenario files: parsing, validation, and building the method a run uses.
 
+mod rigidity;
 pub mod schema;
 mod validate;
 
 use std::fmt;
 use std::path::{Path, PathBuf};
 
+use formation_core::formation::rigidity::RigidityReport;
 use formation_core::method::{
     Lagrange, LagrangeParams, Method, MethodKind, Penalty, PenaltyParams, Projection, ProjectionParams,
     RobotInit, Split, SplitBox, Unconstrained,
@@ -83,6 +85,14 @@ pub struct Scenario {
     pub projection: Option<ProjectionParams>,
     /// Robot names in index order.
     pub names: Vec<String>,
+    /// What is legitimate but worth knowing (a flexible or redundant edge list, …); shown on
+    /// stderr, never blocking.
+    pub warnings: Vec<Issue>,
+    /// The rigidity of the constraint graph, at the shape or the start positions (None without
+    /// constraints).
+    pub rigidity: Option<RigidityReport>,
+    /// The edges were chosen from `formation.shape`.
+    pub edges_from_shape: bool,
 }
 
 /// FNV-1a, 64 bit.
@@ -111,6 +121,37 @@ impl Scenario {
 
     /// Parses and validates scenario text; `path` is used in messages.
     pub fn from_str(text: &str, path: &Path) -> Result<Self, ScenarioError> {
+        Self::parse(text, path, true)
+    }
+
+    /// Reads and validates a file without asking whether its default method can run it (for
+    /// `formation rigidity`, which reports what a method would refuse).
+    pub fn load_any_method(path: &Path) -> Result<Self, ScenarioError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError {
+            path: path.to_path_buf(),
+            issues: vec![Issue {
+                field: "(file)".into(),
+                problem: format!("cannot be read: {e}"),
+                fix: "check the path and its permissions".into(),
+            }],
+        })?;
+        Self::parse(&text, path, false)
+    }
+
+    /// The warnings as text, one per item with its fix (None without warnings).
+    pub fn warning_text(&self) -> Option<String> {
+        if self.warnings.is_empty() {
+            return None;
+        }
+        let n = self.warnings.len();
+        let mut s = format!("warning: {}: {n} warning{}", self.path.display(), if n == 1 { "" } else { "s" });
+        for w in &self.warnings {
+            s.push_str(&format!("\n  - {}: {}\n    fix: {}", w.field, w.problem, w.fix));
+        }
+        Some(s)
+    }
+
+    fn parse(text: &str, path: &Path, check_default_method: bool) -> Result<Self, ScenarioError> {
         let err = |issues| ScenarioError { path: path.to_path_buf(), issues };
         let file: ScenarioFile = toml::from_str(text).map_err(|e| {
             err(vec![Issue {
@@ -119,7 +160,7 @@ impl Scenario {
                 fix: "correct the TOML; docs/scenario-format.md (and the files in configs/) show every table and field".into(),
             }])
         })?;
-        let parts = validate::validate(&file).map_err(err)?;
+        let parts = validate::validate(&file, check_default_method).map_err(err)?;
         let mut s = Scenario::from(parts);
         s.path = path.to_path_buf();
         s.hash = fnv1a(text.as_bytes());
@@ -138,6 +179,7 @@ impl Scenario {
         if let Some(f) = &self.file {
             validate::check_method_fits(&mut issues, "--method", kind, self.problem.formation.len(), f);
         }
+        rigidity::check_redundancy(&mut issues, "--method", kind, self.rigidity.as_ref(), &self.names);
         if issues.is_empty() {
             Ok(())
         } else {

@@ -230,14 +230,30 @@ pub struct RobotCfg {
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct FormationCfg {
-    /// The constraints.
+    /// The constraints (leave out when `shape` is given).
+    #[serde(default)]
     pub edges: Vec<EdgeCfg>,
+    /// The desired shape, from which the program chooses a minimally rigid set of constant
+    /// lengths (Henneberg construction); exclusive with `edges`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shape: Option<ShapeCfg>,
     /// Largest accepted |‖q_i − q_j‖ − c(0)| at the start.
     #[serde(default = "default_initial_tolerance")]
     pub initial_tolerance: f64,
     /// Declares that the start deliberately violates the constraints.
     #[serde(default)]
     pub inconsistent_start: bool,
+}
+
+/// `formation.shape`: `"initial"` (the robots' start positions) or one `[x, y]` per robot, in
+/// `[[robots]]` order (relative positions: any translation and rotation).
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(untagged)]
+pub enum ShapeCfg {
+    /// A named shape; only `"initial"` exists.
+    Named(String),
+    /// One point per robot.
+    Points(Vec<[f64; 2]>),
 }
 
 fn default_initial_tolerance() -> f64 {

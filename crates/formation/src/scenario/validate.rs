@@ -5,6 +5,7 @@ use formation_core::field::{
     CompositeAttraction, Drive, Field, FieldError, Firas, GeCui, NavigationFunction, PowerAttraction, Shape,
     Term, MIN_SEARCH_ANGLES,
 };
+use formation_core::formation::rigidity::RigidityReport;
 use formation_core::formation::{Edge, Formation, Schedule};
 use formation_core::integrate::Integrator;
 use formation_core::method::{LagrangeParams, MethodKind, PenaltyParams, ProjectionParams, RobotInit};
@@ -13,6 +14,7 @@ use formation_core::robot::{Robot, RobotModel};
 use formation_core::sim::SimConfig;
 use formation_core::{Instant, Vec2};
 
+use super::rigidity as rigid;
 use super::schema::*;
 use super::{Issue, Scenario};
 
@@ -356,8 +358,9 @@ fn coordinate(names: &[String], s: &str) -> Option<usize> {
     }
 }
 
-/// Validates a parsed file.
-pub(super) fn validate(file: &ScenarioFile) -> Result<ValidParts, Vec<Issue>> {
+/// Validates a parsed file; `check_default_method` = false leaves out whether the scenario's
+/// default method can run it (`formation rigidity` wants the verdict regardless).
+pub(super) fn validate(file: &ScenarioFile, check_default_method: bool) -> Result<ValidParts, Vec<Issue>> {
     let mut c = Check { issues: Vec::new() };
     let meta = &file.scenario;
     if meta.name.is_empty()
@@ -471,11 +474,29 @@ pub(super) fn validate(file: &ScenarioFile) -> Result<ValidParts, Vec<Issue>> {
     // Formation.
     let n = file.robots.len();
     let mut edges = Vec::new();
+    let mut warnings = Vec::new();
+    let mut shape_points = None;
     if let Some(fm) = &file.formation {
-        if fm.edges.is_empty() {
-            c.add("formation.edges", "is empty", "list at least one edge, or remove [formation]");
-        }
         c.non_negative("formation.initial_tolerance", fm.initial_tolerance);
+        match (&fm.shape, fm.edges.is_empty()) {
+            (Some(_), false) => c.add(
+                "formation.shape",
+                "is given together with formation.edges",
+                "give one of them: shape (the program chooses the edges) or edges (your own list)",
+            ),
+            (None, true) => c.add(
+                "formation.edges",
+                "is empty",
+                "list at least one edge, give formation.shape = \"initial\" to have them chosen, or remove [formation]",
+            ),
+            (Some(shape), true) => {
+                if let Some(ch) = rigid::choose(&mut c.issues, &mut warnings, shape, file, &names) {
+                    edges.extend(ch.edges.iter().map(|&(i, j, l)| Edge { i, j, length: Schedule::Constant(l) }));
+                    shape_points = Some(ch.points);
+                }
+            }
+            (None, false) => {}
+        }
         let mut pairs: Vec<(usize, usize)> = Vec::new();
         for (k, e) in fm.edges.iter().enumerate() {
             let f = format!("formation.edges[{k}]");
@@ -529,6 +550,20 @@ pub(super) fn validate(file: &ScenarioFile) -> Result<ValidParts, Vec<Issue>> {
         }
     }
     let m = edges.len();
+    // Rigidity of the edge list: at the shape, or at the start positions (only when every given
+    // edge was valid, so that indices are the file's).
+    let from_shape = shape_points.is_some();
+    let given = file.formation.as_ref().map_or(0, |f| f.edges.len());
+    let start: Vec<Vec2> = init.iter().map(|r| r.position).collect();
+    let rigidity = (m > 0 && (from_shape || m == given) && start.len() == n)
+        .then(|| {
+            let pairs: Vec<(usize, usize)> = edges.iter().map(|e| (e.i, e.j)).collect();
+            rigid::report(n, &pairs, shape_points.as_deref().unwrap_or(&start))
+        })
+        .flatten();
+    if let Some(r) = &rigidity {
+        rigid::warnings(&mut warnings, r, &names, &start, from_shape);
+    }
     // Methods.
     let methods = &file.methods;
     let lagrange = methods.lagrange.as_ref().map(|l| {
@@ -573,8 +608,9 @@ pub(super) fn validate(file: &ScenarioFile) -> Result<ValidParts, Vec<Issue>> {
         }
         ProjectionParams { sigma: p.sigma, independent: idx, rcond_min: p.rcond_min }
     });
-    if let Some(dm) = default_method {
+    if let Some(dm) = default_method.filter(|_| check_default_method) {
         check_method_fits(&mut c, "scenario.method", dm, m, file);
+        rigid::check_redundancy(&mut c, "scenario.method", dm, rigidity.as_ref(), &names);
     }
     c.positive("limits.divergence", file.limits.divergence);
 
@@ -602,7 +638,19 @@ pub(super) fn validate(file: &ScenarioFile) -> Result<ValidParts, Vec<Issue>> {
         divergence_limit: file.limits.divergence,
         target_tolerance: file.target.tolerance,
     };
-    Ok(ValidParts { problem, init, sim, default_method, lagrange, penalty, projection, names })
+    Ok(ValidParts {
+        problem,
+        init,
+        sim,
+        default_method,
+        lagrange,
+        penalty,
+        projection,
+        names,
+        warnings,
+        rigidity,
+        edges_from_shape: from_shape,
+    })
 }
 
 fn unreachable_issue<T>() -> Result<T, Vec<Issue>> {
@@ -728,6 +776,9 @@ pub(super) struct ValidParts {
     pub penalty: Option<PenaltyParams>,
     pub projection: Option<ProjectionParams>,
     pub names: Vec<String>,
+    pub warnings: Vec<Issue>,
+    pub rigidity: Option<RigidityReport>,
+    pub edges_from_shape: bool,
 }
 
 impl From<ValidParts> for Scenario {
@@ -744,6 +795,9 @@ impl From<ValidParts> for Scenario {
             penalty: p.penalty,
             projection: p.projection,
             names: p.names,
+            warnings: p.warnings,
+            rigidity: p.rigidity,
+            edges_from_shape: p.edges_from_shape,
         }
     }
 }

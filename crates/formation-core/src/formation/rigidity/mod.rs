@@ -218,12 +218,18 @@ fn write_report(
             "\n  at the positions: rigidity matrix rank {} = 2n − 3 (infinitesimally rigid; pivot ratio {:.1e})",
             i.rank, i.pivot_ratio
         )?,
+        Some(i) if i.rank >= r.independent.len() => write!(
+            f,
+            "\n  at the positions: rigidity matrix rank {} = the number of independent edges (no special position)",
+            i.rank
+        )?,
         Some(i) => write!(
             f,
-            "\n  at the positions: rigidity matrix rank {} < 2n − 3 = {}: not infinitesimally rigid \
-             (robots in a special position, e.g. three on a line{})",
+            "\n  at the positions: rigidity matrix rank {} < {} independent edges: {}robots in a special position \
+             (e.g. three on a line){}",
             i.rank,
-            i.full,
+            r.independent.len(),
+            if r.is_rigid() { "not infinitesimally rigid, " } else { "" },
             if r.is_rigid() { ", although the graph is Laman-rigid" } else { "" }
         )?,
         None => {}
