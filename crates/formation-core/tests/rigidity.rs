@@ -138,6 +138,14 @@ fn collinear_triangle_is_laman_rigid_but_not_infinitesimally() {
 }
 
 #[test]
+fn edge_lists_are_written_as_ranges_and_long_ones_counted() {
+    use formation_core::formation::rigidity::edge_ranges;
+    assert_eq!(edge_ranges(&[0, 1, 2, 4, 6, 7]), "0–2, 4, 6, 7");
+    let long: Vec<usize> = (0..40).map(|k| 3 * k).collect();
+    assert_eq!(edge_ranges(&long), "0, 3, 6, 9, 12, 15, 18, 21, 24, 27, 30, …, 117 (40 edges)");
+}
+
+#[test]
 fn malformed_edges_are_errors() {
     assert!(analyze(3, &[(0, 3)], None).is_err());
     assert!(analyze(3, &[(1, 1)], None).is_err());

@@ -143,7 +143,7 @@ pub struct Named<'a> {
     names: &'a [String],
 }
 
-/// "0, 1, 2, 4" written as "0–2, 4".
+/// "0, 1, 2, 4" written as "0–2, 4"; past 12 runs the rest is counted: "0–2, 4, …, 90 (57 edges)".
 pub fn edge_ranges(list: &[usize]) -> String {
     let mut out = Vec::new();
     let mut k = 0;
@@ -158,6 +158,12 @@ pub fn edge_ranges(list: &[usize]) -> String {
             _ => format!("{}–{}", list[k], list[e]),
         });
         k = e + 1;
+    }
+    const RUNS: usize = 12;
+    if out.len() > RUNS {
+        let last = out.pop().unwrap_or_default();
+        out.truncate(RUNS - 1);
+        return format!("{}, …, {last} ({} edges)", out.join(", "), list.len());
     }
     out.join(", ")
 }
