@@ -19,6 +19,7 @@ pub mod metrics;
 pub mod problem;
 pub mod robot;
 pub mod sim;
+pub mod sparse_cholesky;
 
 /// A point or vector in the plane.
 pub type Vec2 = nalgebra::Vector2<f64>;
