@@ -99,6 +99,8 @@ impl Formation {
     /// Builds and validates a formation over `n_robots` robots.
     pub fn new(n_robots: usize, edges: Vec<Edge>) -> Result<Self, FormationError> {
         let mut incident = vec![Vec::new(); n_robots];
+        // Unordered robot pair → first edge joining it (linear in m, not quadratic).
+        let mut seen = std::collections::HashMap::with_capacity(edges.len());
         for (k, e) in edges.iter().enumerate() {
             for r in [e.i, e.j] {
                 if r >= n_robots {
@@ -108,11 +110,10 @@ impl Formation {
             if e.i == e.j {
                 return Err(FormationError::SelfLoop { edge: k, robot: e.i });
             }
-            if let Some(first) =
-                edges[..k].iter().position(|f| (f.i == e.i && f.j == e.j) || (f.i == e.j && f.j == e.i))
-            {
+            if let Some(&first) = seen.get(&(e.i.min(e.j), e.i.max(e.j))) {
                 return Err(FormationError::Duplicate { first, second: k, i: e.i, j: e.j });
             }
+            seen.insert((e.i.min(e.j), e.i.max(e.j)), k);
             e.length.validate().map_err(|source| FormationError::Schedule { edge: k, source })?;
             incident[e.i].push(k);
             incident[e.j].push(k);

@@ -8,6 +8,12 @@
 //! Split form: robot `i` sends `(qᵢ, vᵢ, fᵢ)`; the coordinator assembles `J M⁻¹ Jᵀ` edge by
 //! edge, solves for `λ` and returns `gᵢ = Jᵢᵀ λ`; robot `i` integrates
 //! `q̇ᵢ = vᵢ, v̇ᵢ = (fᵢ − gᵢ) / mᵢ`.
+//!
+//! Both forms are sparse and linear in the team size for a formation of bounded degree: `J M⁻¹ Jᵀ`
+//! has an entry `(a, b)` only where edges `a` and `b` share a robot, so its pattern is fixed by
+//! the edge list. [`Lagrange::new`] orders and analyses it once ([`SparseCholesky`]); each
+//! evaluation writes the values into their slots, refactors numerically and solves, and guards
+//! the solve with the Hager–Higham estimate of the 1-norm condition number (a few extra solves).
 
 use serde::{Deserialize, Serialize};
 
@@ -16,8 +22,8 @@ use super::{
     RobotKinematics, Split, Uplink,
 };
 use crate::formation::EdgeEval;
-use crate::linalg;
 use crate::problem::Problem;
+use crate::sparse_cholesky::SparseCholesky;
 use crate::time::Instant;
 use crate::Vec2;
 
@@ -32,28 +38,36 @@ pub struct LagrangeParams {
     pub rcond_min: f64,
 }
 
+/// Two distinct edges sharing a robot: one off-diagonal entry of `J M⁻¹ Jᵀ`.
+#[derive(Debug, Clone, Copy)]
+struct Shared {
+    a: usize,
+    b: usize,
+    robot: usize,
+    /// Product of the two edges' signs at `robot` (+1 at an edge's `i`, −1 at its `j`).
+    sign: f64,
+    /// Slot of the entry in the factorization's storage.
+    slot: usize,
+}
+
 /// Method I.
 #[derive(Debug, Clone)]
 pub struct Lagrange {
     params: LagrangeParams,
     n: usize,
-    m: usize,
-    // Centralized scratch.
+    // Centralized scratch: per robot.
     q: Vec<Vec2>,
     v: Vec<Vec2>,
     f: Vec<Vec2>,
-    jac: Vec<f64>,
-    jac_dot: Vec<f64>,
-    c: Vec<f64>,
-    // Shared scratch.
-    a: Vec<f64>,
-    a_inv: Vec<f64>,
+    // Shared scratch: per edge.
     b: Vec<f64>,
     lam: Vec<f64>,
-    col: Vec<f64>,
     ev: Vec<EdgeEval>,
-    /// Pairs of distinct edges sharing a robot: (edge a, edge b, robot, sign product).
-    shared: Vec<(usize, usize, usize, f64)>,
+    /// Sparse `J M⁻¹ Jᵀ`: pattern analysed once, values refactored per evaluation.
+    chol: SparseCholesky,
+    /// Slot of each diagonal entry.
+    diag: Vec<usize>,
+    shared: Vec<Shared>,
     rcond: Option<f64>,
 }
 
@@ -66,7 +80,8 @@ fn sign(p: &Problem, e: usize, r: usize) -> f64 {
 }
 
 impl Lagrange {
-    /// Sets up Method I for `p`; checks parameters and robot models.
+    /// Sets up Method I for `p`; checks parameters and robot models, and analyses the sparsity
+    /// pattern of `J M⁻¹ Jᵀ`.
     pub fn new(p: &Problem, params: LagrangeParams) -> Result<Self, MethodError> {
         require_point_dynamic(p, "lagrange")?;
         for (name, v) in [("sigma", params.sigma), ("beta", params.beta)] {
@@ -94,54 +109,62 @@ impl Lagrange {
             });
         }
         let (n, m) = (p.n(), p.formation.len());
-        let mut shared = Vec::new();
+        let mut pairs = Vec::new();
         for r in 0..n {
             let inc = p.formation.incident(r);
             for (x, &ea) in inc.iter().enumerate() {
                 for &eb in &inc[x + 1..] {
-                    shared.push((ea, eb, r, sign(p, ea, r) * sign(p, eb, r)));
+                    pairs.push((ea, eb, r));
                 }
             }
         }
+        let edge_pairs: Vec<(usize, usize)> = pairs.iter().map(|&(a, b, _)| (a, b)).collect();
+        let chol = SparseCholesky::new(m, &edge_pairs)
+            .map_err(|e| MethodError::Unsupported { method: "lagrange", reason: e.to_string() })?;
+        let slot = |a: usize, b: usize| chol.slot(a, b).expect("every coupled pair is in the pattern");
+        let diag = (0..m).map(|k| slot(k, k)).collect();
+        let shared = pairs
+            .iter()
+            .map(|&(a, b, robot)| Shared {
+                a,
+                b,
+                robot,
+                sign: sign(p, a, robot) * sign(p, b, robot),
+                slot: slot(a, b),
+            })
+            .collect();
         Ok(Self {
             params,
             n,
-            m,
             q: vec![Vec2::zeros(); n],
             v: vec![Vec2::zeros(); n],
             f: vec![Vec2::zeros(); n],
-            jac: vec![0.0; m * 2 * n],
-            jac_dot: vec![0.0; m * 2 * n],
-            c: vec![0.0; m],
-            a: vec![0.0; m * m],
-            a_inv: vec![0.0; m * m],
             b: vec![0.0; m],
             lam: vec![0.0; m],
-            col: vec![0.0; m],
             ev: vec![EdgeEval::default(); m],
+            chol,
+            diag,
             shared,
             rcond: None,
         })
     }
 
-    /// Factors `self.a` (m × m, SPD), checks its conditioning (exactly, from its inverse) and
-    /// sets `λ = a⁻¹ b`.
+    /// Factors the assembled `J M⁻¹ Jᵀ`, checks its conditioning (the Hager–Higham estimate
+    /// from solves with the factor) and sets `λ = (J M⁻¹ Jᵀ)⁻¹ b`.
     fn factor_and_solve(&mut self) -> Result<(), MethodError> {
-        let m = self.m;
-        let norm = linalg::norm1(&self.a, m);
+        let norm = self.chol.norm1();
         let threshold = self.params.rcond_min;
-        if linalg::cholesky(&mut self.a, m).is_err() {
+        if self.chol.factor().is_err() {
             self.rcond = Some(0.0);
             return Err(MethodError::IllConditioned { matrix: "J M⁻¹ Jᵀ", rcond: 0.0, threshold });
         }
-        let a = &self.a;
-        linalg::inverse(m, &mut self.a_inv, &mut self.col, |x| linalg::cholesky_solve(a, m, x));
-        let rcond = linalg::rcond_from_inverse(norm, &self.a_inv, m);
+        let rcond = self.chol.rcond(norm);
         self.rcond = Some(rcond);
         if rcond < threshold {
             return Err(MethodError::IllConditioned { matrix: "J M⁻¹ Jᵀ", rcond, threshold });
         }
-        linalg::matvec(&self.a_inv, m, m, &self.b, &mut self.lam);
+        self.lam.copy_from_slice(&self.b);
+        self.chol.solve(&mut self.lam);
         for l in &self.lam {
             if !l.is_finite() {
                 return Err(MethodError::NonFinite { what: "Lagrange multiplier", robot: None });
@@ -177,50 +200,53 @@ impl Method for Lagrange {
         Ok(())
     }
 
-    /// The matrix form: dense `J`, `J̇` and `J M⁻¹ Jᵀ`.
+    /// The matrix form, with `J` kept as its 1 × 2 blocks `J_{k,r} = ±2 dₖ` (robot `r` on edge `k`):
+    /// `J M⁻¹ Jᵀ = Σ_r J_{·,r} J_{·,r}ᵀ / m_r` robot by robot, `b = J M⁻¹ f + J̇ q̇ + C_tt + β Ċ + σ C`,
+    /// and `M q̈ = f − Jᵀ λ` robot by robot.
     fn rhs(&mut self, p: &Problem, at: Instant, x: &[f64], dx: &mut [f64]) -> Result<(), MethodError> {
-        let (n, m, cols) = (self.n, self.m, 2 * self.n);
-        for r in 0..n {
+        let (sigma, beta) = (self.params.sigma, self.params.beta);
+        for r in 0..self.n {
             let (q, v) = pos_vel(x, r);
             let u = finite(p.command(q), "potential gradient", r)?;
             self.q[r] = q;
             self.v[r] = v;
             self.f[r] = u - v * p.robots[r].damping;
         }
-        p.formation.jacobian(&self.q, &mut self.jac);
-        p.formation.jacobian_dot(&self.v, &mut self.jac_dot);
-        p.formation.residuals(&self.q, at, &mut self.c);
-        let inv_mass = |c: usize| 1.0 / p.robots[c / 2].mass;
-        let coord = |w: &[Vec2], c: usize| if c.is_multiple_of(2) { w[c / 2].x } else { w[c / 2].y };
-        for a in 0..m {
-            for b in 0..m {
-                let mut s = 0.0;
-                for c in 0..cols {
-                    s += self.jac[a * cols + c] * inv_mass(c) * self.jac[b * cols + c];
-                }
-                self.a[a * m + b] = s;
+        let edges = p.formation.edges();
+        let block = |k: usize, r: usize, q: &[Vec2]| (q[edges[k].i] - q[edges[k].j]) * (2.0 * sign(p, k, r));
+        self.chol.values_mut().fill(0.0);
+        for r in 0..self.n {
+            let inv_m = 1.0 / p.robots[r].mass;
+            for &k in p.formation.incident(r) {
+                let jk = block(k, r, &self.q);
+                self.chol.values_mut()[self.diag[k]] += jk.norm_squared() * inv_m;
             }
-            let (mut jmf, mut jv, mut jdv) = (0.0, 0.0, 0.0);
-            for c in 0..cols {
-                jmf += self.jac[a * cols + c] * inv_mass(c) * coord(&self.f, c);
-                jv += self.jac[a * cols + c] * coord(&self.v, c);
-                jdv += self.jac_dot[a * cols + c] * coord(&self.v, c);
-            }
-            let len = p.formation.edges()[a].length.eval(at);
+        }
+        for s in &self.shared {
+            let inv_m = 1.0 / p.robots[s.robot].mass;
+            let v = block(s.a, s.robot, &self.q).dot(&block(s.b, s.robot, &self.q)) * inv_m;
+            self.chol.values_mut()[s.slot] = v;
+        }
+        for (k, e) in edges.iter().enumerate() {
+            let (bi, bj) = (block(k, e.i, &self.q), block(k, e.j, &self.q));
+            let jmf = bi.dot(&self.f[e.i]) / p.robots[e.i].mass + bj.dot(&self.f[e.j]) / p.robots[e.j].mass;
+            let jv = bi.dot(&self.v[e.i]) + bj.dot(&self.v[e.j]);
+            // J̇ has the blocks ±2 (vᵢ − vⱼ).
+            let jdv = block(k, e.i, &self.v).dot(&self.v[e.i]) + block(k, e.j, &self.v).dot(&self.v[e.j]);
+            let len = e.length.eval(at);
+            let c = (self.q[e.i] - self.q[e.j]).norm_squared() - len.c * len.c;
             let c_t = -2.0 * len.c * len.c_dot;
             let c_tt = -2.0 * (len.c_dot * len.c_dot + len.c * len.c_ddot);
-            self.b[a] = jmf + jdv + c_tt + self.params.beta * (jv + c_t) + self.params.sigma * self.c[a];
+            self.b[k] = jmf + jdv + c_tt + beta * (jv + c_t) + sigma * c;
         }
         self.factor_and_solve()?;
-        for c in 0..cols {
-            let mut jtl = 0.0;
-            for a in 0..m {
-                jtl += self.jac[a * cols + c] * self.lam[a];
+        for r in 0..self.n {
+            let mut jtl = Vec2::zeros();
+            for &k in p.formation.incident(r) {
+                jtl += block(k, r, &self.q) * self.lam[k];
             }
-            let r = c / 2;
-            let fc = coord(&self.f, c);
-            dx[4 * r + (c % 2)] = coord(&self.v, c);
-            dx[4 * r + 2 + (c % 2)] = (fc - jtl) * inv_mass(c);
+            let acc = (self.f[r] - jtl) / p.robots[r].mass;
+            dx[4 * r..4 * r + 4].copy_from_slice(&[self.v[r].x, self.v[r].y, acc.x, acc.y]);
         }
         Ok(())
     }
@@ -266,22 +292,19 @@ impl Split for Lagrange {
         up: &[Uplink],
         down: &mut [Downlink],
     ) -> Result<(), MethodError> {
-        let m = self.m;
         let (sigma, beta) = (self.params.sigma, self.params.beta);
-        self.a.fill(0.0);
         for (k, e) in p.formation.edges().iter().enumerate() {
             let (ui, uj) = (&up[e.i], &up[e.j]);
             let ev = p.formation.eval_edge(k, v2(ui.q), v2(uj.q), v2(ui.a), v2(uj.a), at);
             let (mi, mj) = (p.robots[e.i].mass, p.robots[e.j].mass);
-            self.a[k * m + k] = 4.0 * ev.d.norm_squared() * (1.0 / mi + 1.0 / mj);
+            self.chol.values_mut()[self.diag[k]] = 4.0 * ev.d.norm_squared() * (1.0 / mi + 1.0 / mj);
             let jmf = 2.0 * ev.d.dot(&(v2(ui.b) / mi - v2(uj.b) / mj));
             self.b[k] = jmf + ev.jdot_v + ev.c_tt + beta * ev.c_dot + sigma * ev.c;
             self.ev[k] = ev;
         }
-        for &(ea, eb, r, s) in &self.shared {
-            let v = 4.0 * s * self.ev[ea].d.dot(&self.ev[eb].d) / p.robots[r].mass;
-            self.a[ea * m + eb] = v;
-            self.a[eb * m + ea] = v;
+        for s in &self.shared {
+            let v = 4.0 * s.sign * self.ev[s.a].d.dot(&self.ev[s.b].d) / p.robots[s.robot].mass;
+            self.chol.values_mut()[s.slot] = v;
         }
         self.factor_and_solve()?;
         for d in down.iter_mut() {

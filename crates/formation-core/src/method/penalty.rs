@@ -32,9 +32,8 @@ pub struct Penalty {
     n: usize,
     q: Vec<Vec2>,
     v: Vec<Vec2>,
-    jac: Vec<f64>,
-    c: Vec<f64>,
-    lam: Vec<f64>,
+    /// `Jᵀ λ` per robot.
+    jtl: Vec<Vec2>,
 }
 
 impl Penalty {
@@ -75,9 +74,7 @@ impl Penalty {
             n,
             q: vec![Vec2::zeros(); n],
             v: vec![Vec2::zeros(); n],
-            jac: vec![0.0; m * 2 * n],
-            c: vec![0.0; m],
-            lam: vec![0.0; m],
+            jtl: vec![Vec2::zeros(); n],
         })
     }
 }
@@ -108,36 +105,29 @@ impl Method for Penalty {
         Ok(())
     }
 
-    /// The matrix form (6.41) with dense `J`.
+    /// The matrix form (6.41), `J` kept as its 1 × 2 blocks `J_{k,i} = 2 dₖ = −J_{k,j}`:
+    /// `λ = K_s C + K_d (J q̇ + C_t)` edge by edge, then `M q̈ = u − K q̇ − Jᵀ λ` accumulated per edge.
     fn rhs(&mut self, p: &Problem, at: Instant, x: &[f64], dx: &mut [f64]) -> Result<(), MethodError> {
-        let (n, m, cols) = (self.n, p.formation.len(), 2 * self.n);
-        for r in 0..n {
+        for r in 0..self.n {
             let (q, v) = pos_vel(x, r);
             self.q[r] = q;
             self.v[r] = v;
+            self.jtl[r] = Vec2::zeros();
         }
-        p.formation.jacobian(&self.q, &mut self.jac);
-        p.formation.residuals(&self.q, at, &mut self.c);
-        for a in 0..m {
-            let mut jv = 0.0;
-            for c in 0..cols {
-                let vc = if c % 2 == 0 { self.v[c / 2].x } else { self.v[c / 2].y };
-                jv += self.jac[a * cols + c] * vc;
-            }
-            let len = p.formation.edges()[a].length.eval(at);
+        for (k, e) in p.formation.edges().iter().enumerate() {
+            let jk = (self.q[e.i] - self.q[e.j]) * 2.0;
+            let jv = jk.dot(&(self.v[e.i] - self.v[e.j]));
+            let len = e.length.eval(at);
+            let c = (self.q[e.i] - self.q[e.j]).norm_squared() - len.c * len.c;
             let c_dot = jv - 2.0 * len.c * len.c_dot;
-            self.lam[a] = self.params.k_s[a] * self.c[a] + self.params.k_d[a] * c_dot;
+            let lam = self.params.k_s[k] * c + self.params.k_d[k] * c_dot;
+            self.jtl[e.i] += jk * lam;
+            self.jtl[e.j] -= jk * lam;
         }
-        for r in 0..n {
+        for r in 0..self.n {
             let u = finite(p.command(self.q[r]), "potential gradient", r)?;
             let f = u - self.v[r] * p.robots[r].damping;
-            let mut jtl = [0.0; 2];
-            for (axis, out) in jtl.iter_mut().enumerate() {
-                for a in 0..m {
-                    *out += self.jac[a * cols + 2 * r + axis] * self.lam[a];
-                }
-            }
-            let acc = finite((f - v2(jtl)) / p.robots[r].mass, "acceleration", r)?;
+            let acc = finite((f - self.jtl[r]) / p.robots[r].mass, "acceleration", r)?;
             dx[4 * r..4 * r + 4].copy_from_slice(&[self.v[r].x, self.v[r].y, acc.x, acc.y]);
         }
         Ok(())
