@@ -1,7 +1,8 @@
 //! Small dense factorizations on caller-owned row-major buffers.
 //!
-//! The constrained methods factor one small matrix per right-hand-side evaluation
-//! (J M⁻¹ Jᵀ for Method I, J_d and Sᵀ M S for Method III). These routines work in place on
+//! Method III factors small matrices per right-hand-side evaluation (J_d and Sᵀ M S; Method I's
+//! J M⁻¹ Jᵀ is sparse, see `sparse_cholesky.rs`), and the tests use them as dense references.
+//! These routines work in place on
 //! scratch buffers the methods allocate once, so the step loop never touches the heap, and they
 //! report failure as values: a factorization that cannot proceed says at which pivot.
 
