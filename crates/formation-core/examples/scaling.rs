@@ -4,7 +4,7 @@
 //! ```sh
 //! cargo run --release -p formation-core --example scaling -- \
 //!     [--methods lagrange,penalty,projection] [--sizes 3,10,30,100,300,1000] \
-//!     [--repeats 5] [--budget 0.3] [--max-step 30] [--out FILE]
+//!     [--repeats 5] [--budget 0.3] [--max-step 30] [--team lattice|strip] [--out FILE]
 //! ```
 //!
 //! The team: point masses on a triangular lattice about √n robots wide, joined by a
@@ -32,6 +32,7 @@ use formation_core::method::{
 use formation_core::problem::Problem;
 use formation_core::robot::{Robot, RobotModel};
 use formation_core::sim::{SimConfig, Simulation};
+use formation_core::sparse_cholesky::SparseCholesky;
 use formation_core::Vec2;
 
 /// Lattice site `k` of a `w`-wide triangular lattice (rows run along y, so the first edge,
@@ -91,8 +92,22 @@ fn team(n: usize) -> (Vec<Vec2>, Vec<(usize, usize)>) {
     (q, edges)
 }
 
-fn problem(n: usize) -> (Problem, Vec<RobotInit>) {
-    let (q, pairs) = team(n);
+/// A triangle strip: robot i at (i mod 2, i/2), edges (i, i+1) and (i, i+2) — a 1-D team whose
+/// `J M⁻¹ Jᵀ` is banded (its Cholesky factor has no fill beyond the band).
+fn strip(n: usize) -> (Vec<Vec2>, Vec<(usize, usize)>) {
+    let q = (0..n).map(|i| Vec2::new((i % 2) as f64 * 3f64.sqrt() / 2.0, i as f64 * 0.5)).collect();
+    let mut e = Vec::new();
+    for i in 0..n - 1 {
+        e.push((i, i + 1));
+        if i + 2 < n {
+            e.push((i, i + 2));
+        }
+    }
+    (q, e)
+}
+
+fn problem(n: usize, strip_team: bool) -> (Problem, Vec<RobotInit>) {
+    let (q, pairs) = if strip_team { strip(n) } else { team(n) };
     let edges =
         pairs.iter().map(|&(i, j)| Edge { i, j, length: Schedule::Constant((q[i] - q[j]).norm()) }).collect();
     let robots = (0..n)
@@ -157,11 +172,33 @@ struct Point {
     steps: usize,
     repeats: usize,
     rcond: Option<f64>,
+    /// Entries of the sparse Cholesky factor of Method I's `J M⁻¹ Jᵀ` for this team.
+    nnz_l: usize,
 }
 
-fn measure(kind: MethodKind, n: usize, repeats: usize, budget: f64, max_step: f64) -> Point {
-    let (p, init) = problem(n);
+/// nnz of `L` for `J M⁻¹ Jᵀ` of problem `p` (edges coupled iff they share a robot).
+fn fill(p: &Problem) -> usize {
+    let mut pairs = Vec::new();
+    for r in 0..p.n() {
+        let inc = p.formation.incident(r);
+        for (x, &a) in inc.iter().enumerate() {
+            pairs.extend(inc[x + 1..].iter().map(|&b| (a, b)));
+        }
+    }
+    SparseCholesky::new(p.formation.len(), &pairs).expect("analysis").nnz_l()
+}
+
+fn measure(
+    kind: MethodKind,
+    n: usize,
+    strip_team: bool,
+    repeats: usize,
+    budget: f64,
+    max_step: f64,
+) -> Point {
+    let (p, init) = problem(n, strip_team);
     let m = p.formation.len();
+    let nnz_l = fill(&p);
     let meth = method(&p, kind);
     let mut sim = Simulation::new(p, meth, &init, config()).expect("valid set-up");
     let start = Clock::now();
@@ -196,6 +233,7 @@ fn measure(kind: MethodKind, n: usize, repeats: usize, budget: f64, max_step: f6
         steps,
         repeats: per_step.len(),
         rcond,
+        nnz_l,
     }
 }
 
@@ -242,21 +280,27 @@ fn main() {
     let repeats: usize = arg(&args, "--repeats").map_or(5, |s| s.parse().expect("--repeats: integer"));
     let budget: f64 = arg(&args, "--budget").map_or(0.3, |s| s.parse().expect("--budget: seconds"));
     let max_step: f64 = arg(&args, "--max-step").map_or(30.0, |s| s.parse().expect("--max-step: seconds"));
+    let strip_team = match arg(&args, "--team").unwrap_or("lattice") {
+        "lattice" => false,
+        "strip" => true,
+        other => panic!("unknown team {other:?} (lattice | strip)"),
+    };
 
-    let mut out = String::new();
+    let mut out = format!("Team: {}.\n\n", if strip_team { "triangle strip" } else { "triangular lattice" });
     let load_before = loadavg();
-    out += "| method | n | m | µs / step (median) | min | max | steps timed | repeats | rcond (last) |\n";
-    out += "|---|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+    out += "| method | n | m | nnz(L) of J M⁻¹ Jᵀ | µs / step (median) | min | max | steps timed | repeats | rcond (last) |\n";
+    out += "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
     let mut fits = String::new();
     for &kind in &methods {
         let mut points = Vec::new();
         for &n in &sizes {
-            let pt = measure(kind, n, repeats, budget, max_step);
+            let pt = measure(kind, n, strip_team, repeats, budget, max_step);
             let row = format!(
-                "| {} | {} | {} | {:.1} | {:.1} | {:.1} | {} | {} | {} |\n",
+                "| {} | {} | {} | {} | {:.1} | {:.1} | {:.1} | {} | {} | {} |\n",
                 kind.name(),
                 pt.n,
                 pt.m,
+                pt.nnz_l,
                 pt.median * 1e6,
                 pt.min * 1e6,
                 pt.max * 1e6,
