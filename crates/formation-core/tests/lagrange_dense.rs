@@ -23,7 +23,7 @@ fn dense(p: &Problem, at: Instant, x: &[f64]) -> Option<(Vec<f64>, f64)> {
     p.formation.jacobian(&q, &mut jac);
     p.formation.jacobian_dot(&v, &mut jdot);
     p.formation.residuals(&q, at, &mut c);
-    let coord = |w: &[Vec2], k: usize| if k % 2 == 0 { w[k / 2].x } else { w[k / 2].y };
+    let coord = |w: &[Vec2], k: usize| if k.is_multiple_of(2) { w[k / 2].x } else { w[k / 2].y };
     let inv_m = |k: usize| 1.0 / p.robots[k / 2].mass;
     let mut a = vec![0.0; m * m];
     let mut b = vec![0.0; m];
