@@ -26,8 +26,8 @@ use formation_core::field::{Drive, Field, Firas, PowerAttraction, Shape, Term};
 use formation_core::formation::{Edge, Formation, Schedule};
 use formation_core::integrate::Integrator;
 use formation_core::method::{
-    Composed, Lagrange, LagrangeParams, Method, MethodKind, Penalty, PenaltyParams, Projection,
-    ProjectionParams, RobotInit, Split,
+    Composed, Independent, Lagrange, LagrangeParams, Method, MethodKind, Penalty, PenaltyParams, Projection,
+    ProjectionParams, RobotInit, Split, DEFAULT_REPICK_BELOW,
 };
 use formation_core::problem::Problem;
 use formation_core::robot::{Robot, RobotModel};
@@ -143,8 +143,18 @@ fn method(p: &Problem, kind: MethodKind) -> Box<dyn Method> {
             wrap(Penalty::new(p, PenaltyParams { k_s: vec![10.0; m], k_d: vec![1.0; m] }).unwrap(), n)
         }
         MethodKind::Projection => wrap(
-            Projection::new(p, ProjectionParams { sigma: 10.0, independent: vec![0, 1, 2], rcond_min: 0.0 })
-                .unwrap(),
+            // The automatic choice, as a user gets it (`independent = "auto"`); the lattice's
+            // J_d is ill-conditioned at large n, so the guard is off as for Method I.
+            Projection::new(
+                p,
+                ProjectionParams {
+                    sigma: 10.0,
+                    independent: Independent::Auto,
+                    rcond_min: 0.0,
+                    repick_below: DEFAULT_REPICK_BELOW,
+                },
+            )
+            .unwrap(),
             n,
         ),
         MethodKind::Free => unreachable!("the scaling team has a formation"),

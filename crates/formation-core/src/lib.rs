@@ -19,8 +19,8 @@ pub mod metrics;
 pub mod problem;
 pub mod robot;
 pub mod sim;
-pub mod sparse_lu;
 pub mod sparse_cholesky;
+pub mod sparse_lu;
 
 /// A point or vector in the plane.
 pub type Vec2 = nalgebra::Vector2<f64>;
