@@ -60,6 +60,7 @@
 pub mod barrier;
 pub mod codec;
 pub mod control;
+pub mod fan_in;
 pub mod limits;
 pub mod liveness;
 pub mod messages;
@@ -70,6 +71,7 @@ pub mod topic;
 pub mod wait;
 
 pub use barrier::{Barrier, BarrierError, BarrierMsg, BarrierSetupError};
+pub use fan_in::{FanIn, FanInError};
 pub use limits::Limits;
 pub use liveness::{
     CheckError, CleanupReport, DeathEvidence, Liveness, LivenessError, NodeInfo, NodeStatus, PeerSet,

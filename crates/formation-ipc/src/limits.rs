@@ -68,6 +68,29 @@ impl Limits {
             event_max_nodes: participants + NODE_SLACK,
         }
     }
+
+    /// Limits for a service with `publishers` publishing and `subscribers` subscribing
+    /// processes (each at least 1), e.g. one robot's uplink read by its neighbours, or the step
+    /// records every robot sends to the coordinator. A process that both publishes and
+    /// subscribes counts in both. Sized to the ports that really exist, since every publisher
+    /// preallocates `max_subscribers · (buffer + borrowed)` samples: an all-to-all sizing
+    /// ([`Limits::for_agents`]) of a many-to-one service wastes shared memory quadratically.
+    pub fn for_ports(publishers: usize, subscribers: usize) -> Self {
+        let (publishers, subscribers) = (publishers.max(1), subscribers.max(1));
+        let participants = publishers + subscribers;
+        Self {
+            participants,
+            max_publishers: publishers,
+            max_subscribers: subscribers,
+            max_nodes: participants + NODE_SLACK,
+            subscriber_buffer: SUBSCRIBER_BUFFER,
+            history: 1,
+            subscriber_max_borrowed: 2,
+            max_listeners: subscribers,
+            max_notifiers: publishers,
+            event_max_nodes: participants + NODE_SLACK,
+        }
+    }
 }
 
 #[cfg(test)]
@@ -114,5 +137,15 @@ mod tests {
             }
             assert!(a.subscriber_buffer >= 2);
         }
+    }
+
+    #[test]
+    fn port_limits_cover_exactly_the_ports() {
+        let l = Limits::for_ports(1, 7);
+        assert_eq!((l.max_publishers, l.max_subscribers), (1, 7));
+        assert_eq!((l.max_notifiers, l.max_listeners), (1, 7));
+        assert_eq!(l.max_nodes, 8 + NODE_SLACK);
+        assert_eq!(l.event_max_nodes, 8 + NODE_SLACK);
+        assert_eq!(Limits::for_ports(0, 0), Limits::for_ports(1, 1));
     }
 }

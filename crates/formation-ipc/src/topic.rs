@@ -445,11 +445,7 @@ impl<T: Payload> Topic<T> {
     /// Takes the next message, if any, without waiting.
     pub fn try_recv(&self) -> Result<Option<T>, RecvError> {
         let sub = self.subscriber.as_ref().ok_or_else(|| RecvError::NotASubscriber(self.topic.clone()))?;
-        match sub.receive() {
-            Ok(Some(sample)) => Ok(Some(*sample.payload())),
-            Ok(None) => Ok(None),
-            Err(e) => Err(RecvError::Receive(e)),
-        }
+        receive(sub)
     }
 
     /// Records every peer awaited in `peers` as seen alive now (after a handshake has shown
@@ -458,14 +454,6 @@ impl<T: Payload> Topic<T> {
     /// of looking like one that has not started yet. Fails if one is already dead.
     pub fn prime_liveness(&mut self, peers: &PeerSet) -> Result<(), RecvError> {
         self.liveness.check_names_full(peers.awaited())?;
-        Ok(())
-    }
-
-    fn check_health(&mut self, peers: &PeerSet) -> Result<(), RecvError> {
-        if termination_requested(&self.node) {
-            return Err(RecvError::Terminated);
-        }
-        self.liveness.check(peers)?;
         Ok(())
     }
 
@@ -491,68 +479,24 @@ impl<T: Payload> Topic<T> {
         if self.subscriber.is_none() {
             return Err(RecvError::NotASubscriber(self.topic.clone()));
         }
-        let start = Instant::now();
-        let interval = self.options.liveness_interval.max(Duration::from_millis(1));
-        if start >= self.next_termination_check {
-            if termination_requested(&self.node) {
-                return Err(RecvError::Terminated);
-            }
-            self.next_termination_check = start + interval;
-        }
-        let mut next_check = start + interval;
-        let mut idler = Idler::new(self.options.wait);
-        loop {
-            while let Some(msg) = self.try_recv()? {
-                if on_msg(msg, peers) == Flow::Done {
-                    return Ok(());
-                }
-            }
-            let now = Instant::now();
-            let expired = now >= deadline;
-            if now >= next_check || expired {
-                self.check_health(peers)?;
-                next_check = now + interval;
-            }
-            if expired {
-                return Err(RecvError::Timeout {
-                    waited: now - start,
-                    awaited: peers.awaited().map(str::to_owned).collect(),
-                });
-            }
-            match idler.on_empty() {
-                Idle::Poll => {}
-                Idle::Block(max) => {
-                    let Some(listener) = self.listener.as_ref() else { continue };
-                    let peer_died = core::cell::Cell::new(false);
-                    let on_event = |ev: iceoryx2::port::EventActivation| {
-                        if ev.id.as_value() == EVENT_NOTIFIER_DEAD {
-                            peer_died.set(true);
-                        }
-                    };
-                    // Consume notifications for messages already taken by polling, then poll
-                    // once more before really blocking (the sample is always published before
-                    // the notification, so nothing can be missed).
-                    let stale = match listener.try_wait(on_event) {
-                        Ok(n) => n,
-                        Err(ListenerWaitError::InterruptSignal) => 0,
-                        Err(e) => return Err(RecvError::Wait(e)),
-                    };
-                    if stale == 0 && !peer_died.get() {
-                        let limit = max.min(deadline - now).min(next_check.saturating_duration_since(now));
-                        match listener.timed_wait(on_event, limit.max(Duration::from_micros(1))) {
-                            Ok(n) if n > 0 => idler.on_notified(),
-                            Ok(_) => {}
-                            // A signal: the next round checks for termination.
-                            Err(ListenerWaitError::InterruptSignal) => next_check = Instant::now(),
-                            Err(e) => return Err(RecvError::Wait(e)),
-                        }
-                    }
-                    if peer_died.get() {
-                        next_check = Instant::now();
+        let Self { subscriber, listener, node, options, liveness, next_termination_check, .. } = self;
+        let ctx = WaitContext { node, options, liveness, next_termination_check };
+        let sub = subscriber.as_ref();
+        wait_loop(
+            ctx,
+            deadline,
+            peers,
+            |peers| {
+                let Some(sub) = sub else { return Ok(Flow::Continue) };
+                while let Some(msg) = receive(sub)? {
+                    if on_msg(msg, peers) == Flow::Done {
+                        return Ok(Flow::Done);
                     }
                 }
-            }
-        }
+                Ok(Flow::Continue)
+            },
+            |_| listener.as_ref(),
+        )
     }
 
     /// Waits for the first message satisfying `pred`, dropping the others. `peers` are the
@@ -617,6 +561,133 @@ impl<T: Payload> Topic<T> {
                 return Err(RecvError::Timeout { waited: now - start, awaited });
             }
             std::thread::sleep(Duration::from_millis(2));
+        }
+    }
+}
+
+/// Takes the next sample of `sub`, if any, as a copy.
+fn receive<T: Payload>(sub: &Subscriber<ipc::Service, T, ()>) -> Result<Option<T>, RecvError> {
+    match sub.receive() {
+        Ok(Some(sample)) => Ok(Some(*sample.payload())),
+        Ok(None) => Ok(None),
+        Err(e) => Err(RecvError::Receive(e)),
+    }
+}
+
+impl<T: Payload> Topic<T> {
+    /// This topic's subscriber's next message (crate-internal, for [`crate::FanIn`]).
+    pub(crate) fn receive_next(&self) -> Result<Option<T>, RecvError> {
+        self.try_recv()
+    }
+
+    /// This topic's event listener, if it subscribes.
+    pub(crate) fn listener(&self) -> Option<&Listener<ipc::Service>> {
+        self.listener.as_ref()
+    }
+
+    /// Whether the topic has a subscriber.
+    pub(crate) fn subscribes(&self) -> bool {
+        self.subscriber.is_some()
+    }
+
+    /// The node the topic belongs to.
+    pub(crate) fn node(&self) -> &Rc<Node<ipc::Service>> {
+        &self.node
+    }
+
+    /// A copy of the topic's liveness monitor.
+    pub(crate) fn liveness(&self) -> &Liveness {
+        &self.liveness
+    }
+}
+
+/// What a receive loop needs besides its messages: the process's node (termination requests),
+/// the options (wait strategy, liveness interval), the liveness monitor and the next time
+/// termination requests are checked on a busy loop.
+pub(crate) struct WaitContext<'a> {
+    pub(crate) node: &'a Node<ipc::Service>,
+    pub(crate) options: &'a TopicOptions,
+    pub(crate) liveness: &'a mut Liveness,
+    pub(crate) next_termination_check: &'a mut Instant,
+}
+
+/// The receive loop of [`Topic::recv_until`] and [`crate::FanIn::recv_until`]: calls `drain`
+/// (which hands every available message to the caller's handler) until it returns
+/// [`Flow::Done`]; in between waits by the strategy, blocking on the listener `listener`
+/// picks, and checks deadline, termination requests and the awaited peers' liveness.
+pub(crate) fn wait_loop<'l, D, L>(
+    ctx: WaitContext<'_>,
+    deadline: Instant,
+    peers: &mut PeerSet,
+    mut drain: D,
+    mut listener: L,
+) -> Result<(), RecvError>
+where
+    D: FnMut(&mut PeerSet) -> Result<Flow, RecvError>,
+    L: FnMut(&PeerSet) -> Option<&'l Listener<ipc::Service>>,
+{
+    let WaitContext { node, options, liveness, next_termination_check } = ctx;
+    let start = Instant::now();
+    let interval = options.liveness_interval.max(Duration::from_millis(1));
+    if start >= *next_termination_check {
+        if termination_requested(node) {
+            return Err(RecvError::Terminated);
+        }
+        *next_termination_check = start + interval;
+    }
+    let mut next_check = start + interval;
+    let mut idler = Idler::new(options.wait);
+    loop {
+        if drain(peers)? == Flow::Done {
+            return Ok(());
+        }
+        let now = Instant::now();
+        let expired = now >= deadline;
+        if now >= next_check || expired {
+            if termination_requested(node) {
+                return Err(RecvError::Terminated);
+            }
+            liveness.check(peers)?;
+            next_check = now + interval;
+        }
+        if expired {
+            return Err(RecvError::Timeout {
+                waited: now - start,
+                awaited: peers.awaited().map(str::to_owned).collect(),
+            });
+        }
+        match idler.on_empty() {
+            Idle::Poll => {}
+            Idle::Block(max) => {
+                let Some(listener) = listener(peers) else { continue };
+                let peer_died = core::cell::Cell::new(false);
+                let on_event = |ev: iceoryx2::port::EventActivation| {
+                    if ev.id.as_value() == EVENT_NOTIFIER_DEAD {
+                        peer_died.set(true);
+                    }
+                };
+                // Consume notifications for messages already taken by polling, then poll
+                // once more before really blocking (the sample is always published before
+                // the notification, so nothing can be missed).
+                let stale = match listener.try_wait(on_event) {
+                    Ok(n) => n,
+                    Err(ListenerWaitError::InterruptSignal) => 0,
+                    Err(e) => return Err(RecvError::Wait(e)),
+                };
+                if stale == 0 && !peer_died.get() {
+                    let limit = max.min(deadline - now).min(next_check.saturating_duration_since(now));
+                    match listener.timed_wait(on_event, limit.max(Duration::from_micros(1))) {
+                        Ok(n) if n > 0 => idler.on_notified(),
+                        Ok(_) => {}
+                        // A signal: the next round checks for termination.
+                        Err(ListenerWaitError::InterruptSignal) => next_check = Instant::now(),
+                        Err(e) => return Err(RecvError::Wait(e)),
+                    }
+                }
+                if peer_died.get() {
+                    next_check = Instant::now();
+                }
+            }
         }
     }
 }

@@ -164,8 +164,9 @@ struct Preset {
     k_f: f64,
     t_final: f64,
     k_s: f64,
-    /// Indices of the robots whose (x, y) and (x) are Method III's independent coordinates.
-    independent: (usize, usize),
+    /// Method III's independent coordinates: robot a's x and y, and robot b's x or y (the
+    /// choice is singular when a–b turns horizontal, resp. vertical).
+    independent: (usize, usize, char),
     comment: &'static str,
 }
 
@@ -185,8 +186,9 @@ fn presets(name: &str) -> Option<Preset> {
             k_f: 20.0,
             t_final: 8.0,
             k_s: 1000.0,
-            independent: (0, 8),
-            comment: "the apex and the tip of the upper outer row",
+            independent: (6, 9, 'y'),
+            comment: "the V turns by about 150° on its way, so every pair turns horizontal at\n\
+                      # some time; R6–R9 (the two rows' last robots) stays at least 8° from vertical",
         },
         "team30-ring" => Preset {
             name: "team30-ring",
@@ -202,8 +204,8 @@ fn presets(name: &str) -> Option<Preset> {
             k_f: 20.0,
             t_final: 11.0,
             k_s: 2000.0,
-            independent: (0, 14),
-            comment: "two outer robots a quarter turn apart",
+            independent: (2, 3, 'x'),
+            comment: "a spoke of the ring, which stays at least 50° from horizontal",
         },
         "team100-grid" => Preset {
             name: "team100-grid",
@@ -219,8 +221,8 @@ fn presets(name: &str) -> Option<Preset> {
             k_f: 20.0,
             t_final: 12.0,
             k_s: 5000.0,
-            independent: (0, 90),
-            comment: "two corners of one side (the side stays far from horizontal)",
+            independent: (16, 97, 'x'),
+            comment: "a long, steep diagonal of the grid, which stays at least 76° from horizontal",
         },
         _ => return None,
     })
@@ -279,9 +281,18 @@ fn main() {
     }
     let _ = writeln!(w, "]");
     let _ = writeln!(w, "\n[methods.lagrange]\nsigma = 25.0\nbeta = 10.0");
+    if n > 50 {
+        let _ = writeln!(
+            w,
+            "# rcond(J M⁻¹ Jᵀ) (1-norm) of this {}-edge framework is 4e-6 at rest (condition number\n\
+             # 2e5, harmless in double precision; it grows with the framework's size), below the\n\
+             # default threshold 1e-5.\nrcond_min = 1e-8",
+            edges.len()
+        );
+    }
     let _ = writeln!(w, "\n[methods.penalty]\nk_s = {:?}\nk_d = 0.0", p.k_s);
-    let (a, b) = p.independent;
-    let _ = writeln!(w, "\n[methods.projection]\nsigma = 10.0\n# R{a}.x, R{a}.y and R{b}.x: {}.", p.comment);
-    let _ = writeln!(w, "independent = [\"R{a}.x\", \"R{a}.y\", \"R{b}.x\"]");
+    let (a, b, c) = p.independent;
+    let _ = writeln!(w, "\n[methods.projection]\nsigma = 10.0\n# R{a}.x, R{a}.y and R{b}.{c}: {}.", p.comment);
+    let _ = writeln!(w, "independent = [\"R{a}.x\", \"R{a}.y\", \"R{b}.{c}\"]");
     print!("{t}");
 }

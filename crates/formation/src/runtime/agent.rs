@@ -13,7 +13,8 @@ use formation_ipc::messages::{run_tag, DownMsg, RecMsg, UpMsg, PROTOCOL_VERSION}
 use formation_ipc::{codec, Flow, Liveness, Participant, PeerSet, RecvError, Role};
 use tracing::{debug, error, info, warn};
 
-use super::topics::{send_status, Side, Topics};
+use super::rlimit;
+use super::topics::{neighbours, send_status, Side, Topics};
 use super::{RunSpec, EXIT_NUMERICAL, EXIT_OK, EXIT_PEER, EXIT_REFUSED, EXIT_TERMINATED};
 use crate::scenario::Scenario;
 
@@ -67,10 +68,16 @@ pub fn run(spec: &RunSpec, robot: usize) -> Result<u8> {
     }
     let mut method = sc.build_split(kind)?;
     let name = sc.names[robot].clone();
+    let nb = neighbours(&sc.problem);
+    if let Err(e) = rlimit::ensure_nofile(&format!("agent {robot}"), rlimit::fds_needed(nb[robot].len() + 2, n)) {
+        error!("{e}");
+        return Ok(EXIT_REFUSED);
+    }
     let participant = Participant::join(&spec.run, Role::Agent(robot as u32))
         .with_context(|| format!("robot {robot} ({name}): cannot join run {}", spec.run))?;
     let peers_needed = !method.has_coordinator() && !sc.problem.formation.is_empty();
-    let mut topics = Topics::open(&participant, n, Side::Agent { peers: peers_needed }, spec.wait)
+    let side = Side::Agent { robot, peers: peers_needed, stages: method.has_coordinator() };
+    let mut topics = Topics::open(&participant, &nb, side, spec.wait)
         .with_context(|| format!("robot {robot} ({name}): cannot open the run's services"))?;
     info!(robot, name = %name, method = kind.name(), pid = std::process::id(), run = %spec.run, "agent joined");
 
@@ -252,21 +259,7 @@ impl<'a> Agent<'a> {
         // for a validated scenario, and a failure would show in the first stage anyway.
         let _ = method.init_state(p, Instant::at(sc.sim.t0), &sc.init, &mut full);
         let local = full[method.slice(robot)].to_vec();
-        let mut neighbours: Vec<usize> = p
-            .formation
-            .incident(robot)
-            .iter()
-            .map(|&e| {
-                let edge = &p.formation.edges()[e];
-                if edge.i == robot {
-                    edge.j
-                } else {
-                    edge.i
-                }
-            })
-            .collect();
-        neighbours.sort_unstable();
-        neighbours.dedup();
+        let neighbours = neighbours(p).swap_remove(robot);
         let coordinator = Role::Coordinator.node_name(&spec.run);
         let mut names: Vec<String> = Vec::new();
         if !method.has_coordinator() {
@@ -310,8 +303,12 @@ impl<'a> Agent<'a> {
         self.liveness
             .check_names_full(self.peers.awaited())
             .map_err(|e| Stop::Peer(peer_gone(&e.to_string())))?;
-        topics.up.prime_liveness(&self.peers)?;
-        topics.down.prime_liveness(&self.peers)?;
+        if let Some(up) = topics.up_in.as_mut() {
+            up.prime_liveness(&self.peers)?;
+        }
+        if let Some(down) = topics.down_own.as_mut() {
+            down.prime_liveness(&self.peers)?;
+        }
         topics.ctl.prime_liveness(&self.peers)?;
         let start = Clock::now();
         let mut grid = sc.sim.grid(p.formation.kinks());
@@ -369,7 +366,8 @@ impl<'a> Agent<'a> {
         self.up[me] = own;
         let msg =
             UpMsg { run_tag: self.tag, step, stage, robot: me as u32, t: at.t, q: own.q, a: own.a, b: own.b };
-        topics.up.publish(&msg).map_err(|e| Stop::Peer(e.to_string()))?;
+        let up = topics.up_own.as_ref().ok_or_else(|| Stop::Peer("no uplink service".into()))?;
+        up.publish(&msg).map_err(|e| Stop::Peer(e.to_string()))?;
         self.report.sent += 1;
         let gid = step * self.stages as u64 + u64::from(stage);
         let mut down = Downlink::default();
@@ -377,17 +375,13 @@ impl<'a> Agent<'a> {
         if self.method.has_coordinator() {
             let mut got: Option<Result<DownMsg, String>> = None;
             let (tag, robot) = (self.tag, me as u32);
-            let mut skipped = 0;
-            topics.down.recv_until(Clock::now() + self.timeout, &mut self.peers, |m, _| {
-                if m.run_tag != tag {
-                    got = Some(Err(format!("a downlink of another run (tag {:x})", m.run_tag)));
-                    return Flow::Done;
-                }
-                if m.robot != robot {
-                    skipped += 1;
-                    return Flow::Continue;
-                }
-                got = Some(if m.step == step && m.stage == stage {
+            let service = topics.down_own.as_mut().ok_or_else(|| Stop::Peer("no downlink service".into()))?;
+            service.recv_until(Clock::now() + self.timeout, &mut self.peers, |m, _| {
+                got = Some(if m.run_tag != tag {
+                    Err(format!("a downlink of another run (tag {:x})", m.run_tag))
+                } else if m.robot != robot {
+                    Err(format!("a downlink for robot {} on robot {robot}'s service", m.robot))
+                } else if m.step == step && m.stage == stage {
                     Ok(m)
                 } else {
                     Err(format!(
@@ -397,7 +391,6 @@ impl<'a> Agent<'a> {
                 });
                 Flow::Done
             })?;
-            self.report.skipped += skipped;
             let m = got.ok_or_else(|| Stop::Peer("no downlink".into()))?.map_err(Stop::Peer)?;
             down = Downlink { a: m.a, b: m.b };
             self.report.received += 1;
@@ -412,23 +405,32 @@ impl<'a> Agent<'a> {
                     }
                 }
             }
-            if self.neighbours.iter().any(|&j| self.have[j] != gid) {
+            // Peer i is neighbour i (the coordinator comes last): await the ones still missing.
+            self.peers.await_all();
+            let mut missing = 0;
+            for (i, &j) in self.neighbours.iter().enumerate() {
+                if self.have[j] == gid {
+                    self.peers.mark_done(i);
+                } else {
+                    missing += 1;
+                }
+            }
+            if missing > 0 {
                 let mut fault: Option<String> = None;
                 let stages = self.stages as u64;
                 let (tag, at_t) = (self.tag, at.t);
-                let neighbours = self.neighbours.clone();
-                let mut incoming: Vec<UpMsg> = Vec::new();
-                let mut missing = neighbours.iter().filter(|&&j| self.have[j] != gid).count();
-                let (have, early, report) = (&mut self.have, &mut self.early, &mut self.report);
-                topics.up.recv_until(Clock::now() + self.timeout, &mut self.peers, |m, _| {
+                let deadline = Clock::now() + self.timeout;
+                let Self { neighbours, have, early, report, up, peers, .. } = &mut *self;
+                let fan = topics.up_in.as_mut().ok_or_else(|| Stop::Peer("no neighbour uplinks".into()))?;
+                fan.recv_until(deadline, peers, |i, m, peers| {
+                    let j = neighbours[i];
                     if m.run_tag != tag {
                         fault = Some(format!("an uplink of another run (tag {:x})", m.run_tag));
                         return Flow::Done;
                     }
-                    let j = m.robot as usize;
-                    if j == me || !neighbours.contains(&j) {
-                        report.skipped += 1;
-                        return Flow::Continue;
+                    if m.robot as usize != j {
+                        fault = Some(format!("an uplink of robot {} on robot {j}'s service", m.robot));
+                        return Flow::Done;
                     }
                     let g = m.step * stages + u64::from(m.stage);
                     if g == gid && have[j] != gid {
@@ -437,7 +439,9 @@ impl<'a> Agent<'a> {
                             return Flow::Done;
                         }
                         have[j] = gid;
-                        incoming.push(m);
+                        up[j] = Uplink { q: m.q, a: m.a, b: m.b };
+                        report.received += 1;
+                        peers.mark_done(i);
                         missing -= 1;
                         if missing == 0 {
                             return Flow::Done;
@@ -456,11 +460,8 @@ impl<'a> Agent<'a> {
                 if let Some(f) = fault {
                     return Err(Stop::Peer(f));
                 }
-                for m in incoming {
-                    self.up[m.robot as usize] = Uplink { q: m.q, a: m.a, b: m.b };
-                    self.report.received += 1;
-                }
             }
+            self.peers.await_all();
         }
         let w = waited.elapsed().as_secs_f64();
         self.report.wait_s += w;

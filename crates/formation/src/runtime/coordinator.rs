@@ -18,7 +18,8 @@ use formation_ipc::{codec, Flow, Liveness, Participant, PeerSet, RecvError, Role
 use serde_json::json;
 use tracing::{debug, error, info, warn};
 
-use super::topics::{send_control, Side, Topics};
+use super::rlimit;
+use super::topics::{neighbours, send_control, Side, Topics};
 use super::{RunSpec, EXIT_NUMERICAL, EXIT_OK, EXIT_PEER, EXIT_REFUSED, EXIT_TERMINATED};
 use crate::output::{write_summary, TrajectoryWriter};
 use crate::run::summary_json;
@@ -45,6 +46,11 @@ pub fn run(spec: &RunSpec, out: &Path) -> Result<u8> {
     let mut method = sc.build_split(kind)?;
     let mut kin_method = sc.build_split(kind)?;
     let n = sc.problem.n();
+    let links = if method.has_coordinator() { 2 * n } else { 0 };
+    if let Err(e) = rlimit::ensure_nofile("coordinator", rlimit::fds_needed(links, n)) {
+        error!("{e}");
+        return Ok(EXIT_REFUSED);
+    }
     let participant = Participant::join(&spec.run, Role::Coordinator)
         .with_context(|| format!("coordinator: cannot join run {}", spec.run))?;
     match participant.liveness().cleanup_stale(Duration::from_millis(200)) {
@@ -52,7 +58,8 @@ pub fn run(spec: &RunSpec, out: &Path) -> Result<u8> {
         Err(e) => warn!("cleaning stale resources failed: {e}"),
     }
     let stages_needed = method.has_coordinator();
-    let mut topics = Topics::open(&participant, n, Side::Coordinator { stages: stages_needed }, spec.wait)
+    let nb = neighbours(&sc.problem);
+    let mut topics = Topics::open(&participant, &nb, Side::Coordinator { stages: stages_needed }, spec.wait)
         .context("coordinator: cannot open the run's services")?;
     let tag = run_tag(spec.run.as_str());
     info!(run = %spec.run, method = kind.name(), robots = n, pid = std::process::id(), "coordinator joined");
@@ -100,7 +107,10 @@ pub fn run(spec: &RunSpec, out: &Path) -> Result<u8> {
         .liveness
         .check_names_full(c.peers.awaited())
         .map_err(|e| e.to_string())
-        .and_then(|()| topics.up.prime_liveness(&c.peers).map_err(|e| e.to_string()))
+        .and_then(|()| match topics.up_in.as_mut() {
+            Some(up) => up.prime_liveness(&c.peers).map_err(|e| e.to_string()),
+            None => Ok(()),
+        })
         .and_then(|()| topics.rec.prime_liveness(&c.peers).map_err(|e| e.to_string()));
     if let Err(e) = primed {
         warn!("an agent is already gone: {e}");
@@ -445,12 +455,9 @@ impl Coordinator<'_, '_> {
                             cause: SimCause::Method(e),
                         }));
                     }
-                    for (r, d) in self.down.iter().enumerate() {
+                    for (r, (d, out)) in self.down.iter().zip(&topics.down_out).enumerate() {
                         let msg = DownMsg { run_tag: self.tag, step, stage, robot: r as u32, a: d.a, b: d.b };
-                        topics
-                            .down
-                            .publish(&msg)
-                            .map_err(|e| End::Peer { robot: None, message: e.to_string() })?;
+                        out.publish(&msg).map_err(|e| End::Peer { robot: Some(r), message: e.to_string() })?;
                     }
                     self.stage_count += 1;
                 }
@@ -519,7 +526,17 @@ impl Coordinator<'_, '_> {
         let mut fault: Option<End> = None;
         let (tag, up) = (self.tag, &mut self.up);
         let waited = Clock::now();
-        let r = topics.up.recv_until(Clock::now() + self.timeout, &mut self.peers, |m, peers| {
+        let Some(fan) = topics.up_in.as_mut() else {
+            return Err(End::Peer { robot: None, message: "no uplink services".into() });
+        };
+        let r = fan.recv_until(Clock::now() + self.timeout, &mut self.peers, |i, m, peers| {
+            if m.robot as usize != i {
+                fault = Some(End::Peer {
+                    robot: Some(i),
+                    message: format!("an uplink of robot {} on robot {i}'s service", m.robot),
+                });
+                return Flow::Done;
+            }
             let j = m.robot as usize;
             let bad = |message: String| Some(End::Peer { robot: Some(j), message });
             if m.run_tag != tag {

@@ -109,6 +109,8 @@ pub fn launch(opts: &LaunchOptions) -> Result<Launched> {
     let kind = opts.method.unwrap_or(sc.default_method);
     sc.check_method(kind)?;
     let n = sc.problem.n();
+    // The children inherit the raised limit; the launcher itself holds a pipe or two per child.
+    super::rlimit::ensure_nofile("launch", (4 * n + 64) as u64).map_err(anyhow::Error::msg)?;
     let run = match &opts.run {
         Some(r) => r.clone(),
         None => RunId::unique(&format!(

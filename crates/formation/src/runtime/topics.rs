@@ -3,24 +3,57 @@
 
 use formation_ipc::control::{Control, Status};
 use formation_ipc::messages::{Blob, DownMsg, RecMsg, UpMsg};
-use formation_ipc::{codec, Limits, OpenError, Participant, PublishError, Topic, TopicOptions, WaitStrategy};
+use formation_ipc::{
+    codec, FanIn, Limits, OpenError, Participant, PublishError, Topic, TopicOptions, WaitStrategy,
+};
 
 /// Which end of the services a process holds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Side {
-    /// An agent; `peers` when it receives the other agents' uplinks (Method II and free runs do
-    /// not need them for free runs, but II does).
-    Agent { peers: bool },
+    /// Agent `robot`; `peers` when it receives its constraint neighbours' uplinks (Method II
+    /// with a formation), `stages` when it receives a downlink every stage (Methods I and III).
+    Agent { robot: usize, peers: bool, stages: bool },
     /// The coordinator; `stages` when it takes part in every stage (Methods I and III).
     Coordinator { stages: bool },
 }
 
-/// Open services.
+/// The constraint neighbours of every robot, sorted, without duplicates.
+pub fn neighbours(p: &formation_core::problem::Problem) -> Vec<Vec<usize>> {
+    (0..p.n())
+        .map(|r| {
+            let mut v: Vec<usize> = p
+                .formation
+                .incident(r)
+                .iter()
+                .map(|&e| {
+                    let edge = &p.formation.edges()[e];
+                    if edge.i == r {
+                        edge.j
+                    } else {
+                        edge.i
+                    }
+                })
+                .collect();
+            v.sort_unstable();
+            v.dedup();
+            v
+        })
+        .collect()
+}
+
+/// Open services. Stage traffic is per robot, so it grows linearly with the team: robot k
+/// publishes its uplinks on `up/<k>` (read by its neighbours under Method II, by the
+/// coordinator under I and III), and the coordinator answers robot k on `down/<k>`.
 pub struct Topics {
-    /// Stage uplinks.
-    pub up: Topic<UpMsg>,
-    /// Stage downlinks.
-    pub down: Topic<DownMsg>,
+    /// This agent's uplink service `up/<k>` (agents only).
+    pub up_own: Option<Topic<UpMsg>>,
+    /// The uplink services this process reads: an agent's neighbours' (in neighbour order) or,
+    /// at the coordinator, every robot's (in robot order).
+    pub up_in: Option<FanIn<UpMsg>>,
+    /// This agent's downlink service `down/<k>` (agents of Methods I and III).
+    pub down_own: Option<Topic<DownMsg>>,
+    /// Every robot's downlink service, in robot order (the coordinator of Methods I and III).
+    pub down_out: Vec<Topic<DownMsg>>,
     /// Step records.
     pub rec: Topic<RecMsg>,
     /// Agent → coordinator blobs.
@@ -29,8 +62,8 @@ pub struct Topics {
     pub ctl: Topic<Blob>,
 }
 
-fn options(n: usize, buffer: usize, wait: WaitStrategy, publish: bool, subscribe: bool) -> TopicOptions {
-    let mut limits = Limits::for_agents(n);
+fn options(limits: Limits, buffer: usize, wait: WaitStrategy, publish: bool, subscribe: bool) -> TopicOptions {
+    let mut limits = limits;
     limits.subscriber_buffer = buffer;
     let mut o = TopicOptions::new(limits).wait(wait);
     o.publish = publish;
@@ -38,22 +71,70 @@ fn options(n: usize, buffer: usize, wait: WaitStrategy, publish: bool, subscribe
     o
 }
 
+/// Capacities of `up/<k>`: the robot (plus one for a duplicate agent, which the handshake then
+/// names) publishes; its neighbours, the coordinator and one spare subscribe.
+fn up_limits(deg: usize) -> Limits {
+    Limits::for_ports(2, deg + 2)
+}
+
+/// Capacities of `down/<k>`: the coordinator publishes; the agent and one spare subscribe.
+fn down_limits() -> Limits {
+    Limits::for_ports(1, 2)
+}
+
+/// Error of [`Topics::open`].
+#[derive(Debug, thiserror::Error)]
+pub enum TopicsError {
+    /// A service could not be opened.
+    #[error(transparent)]
+    Open(#[from] OpenError),
+    /// The uplink fan-in could not be built.
+    #[error(transparent)]
+    FanIn(#[from] formation_ipc::FanInError),
+}
+
 impl Topics {
-    /// Opens every service of the run for `n` agents.
-    pub fn open(p: &Participant, n: usize, side: Side, wait: WaitStrategy) -> Result<Self, OpenError> {
-        let (agent, peers, stages) = match side {
-            Side::Agent { peers } => (true, peers, false),
-            Side::Coordinator { stages } => (false, false, stages),
+    /// Opens every service this process uses; `nb` are the robots' constraint neighbours
+    /// ([`neighbours`]), `nb.len()` the team size.
+    pub fn open(p: &Participant, nb: &[Vec<usize>], side: Side, wait: WaitStrategy) -> Result<Self, TopicsError> {
+        let n = nb.len();
+        let agent = matches!(side, Side::Agent { .. });
+        let up = |k: usize, publish: bool| -> Result<Topic<UpMsg>, OpenError> {
+            p.topic(&format!("up/{k}"), options(up_limits(nb[k].len()), 8, wait, publish, !publish))
         };
-        // Per-publisher queues: an uplink queue holds at most a couple of stages of skew; the
-        // coordinator answers n robots per stage; step records must absorb a coordinator that
-        // is descheduled for a while.
+        let down = |k: usize, publish: bool| -> Result<Topic<DownMsg>, OpenError> {
+            p.topic(&format!("down/{k}"), options(down_limits(), 8, wait, publish, !publish))
+        };
+        let (up_own, up_in, down_own, down_out) = match side {
+            Side::Agent { robot, peers, stages } => {
+                let inputs = if peers {
+                    let v = nb[robot].iter().map(|&j| up(j, false)).collect::<Result<Vec<_>, _>>()?;
+                    (!v.is_empty()).then(|| FanIn::new(v)).transpose()?
+                } else {
+                    None
+                };
+                let down_own = if stages { Some(down(robot, false)?) } else { None };
+                (Some(up(robot, true)?), inputs, down_own, Vec::new())
+            }
+            Side::Coordinator { stages: true } => {
+                let v = (0..n).map(|k| up(k, false)).collect::<Result<Vec<_>, _>>()?;
+                let outs = (0..n).map(|k| down(k, true)).collect::<Result<Vec<_>, _>>()?;
+                (None, (!v.is_empty()).then(|| FanIn::new(v)).transpose()?, None, outs)
+            }
+            Side::Coordinator { stages: false } => (None, None, None, Vec::new()),
+        };
+        // Many-to-one and one-to-many services, sized to their ports (one spare agent, so that
+        // a duplicate is refused by the handshake rather than by iceoryx2). Step records must
+        // absorb a coordinator that is descheduled for a while.
+        let many = Limits::for_ports(n + 1, 1);
         Ok(Self {
-            up: p.topic("up", options(n, 8, wait, agent, peers || stages))?,
-            down: p.topic("down", options(n, 2 * n + 8, wait, !agent, agent))?,
-            rec: p.topic("rec", options(n, 4096, wait, agent, !agent))?,
-            status: p.topic("status", options(n, 64, wait, agent, !agent))?,
-            ctl: p.topic("ctl", options(n, 16, wait, !agent, agent))?,
+            up_own,
+            up_in,
+            down_own,
+            down_out,
+            rec: p.topic("rec", options(many, 4096, wait, agent, !agent))?,
+            status: p.topic("status", options(many, 64, wait, agent, !agent))?,
+            ctl: p.topic("ctl", options(Limits::for_ports(1, n + 1), 16, wait, !agent, agent))?,
         })
     }
 }

@@ -1,0 +1,50 @@
+//! The open-file limit: iceoryx2 keeps about 5–6 file descriptors per connected peer (shared
+//! memory segments, the zero-copy connection, the event socket, service files), so a
+//! coordinator connected to 100 agents needs several hundred. Every role raises its soft
+//! `RLIMIT_NOFILE` to the hard limit at start and says clearly when even that is too low.
+
+use tracing::{debug, warn};
+
+/// Raises the soft open-file limit to the hard one; returns the (soft, hard) limits now in
+/// force, or `None` if they cannot be read.
+pub fn raise_nofile() -> Option<(u64, u64)> {
+    let mut lim = libc::rlimit { rlim_cur: 0, rlim_max: 0 };
+    // SAFETY: getrlimit/setrlimit only read/write the struct passed.
+    unsafe {
+        if libc::getrlimit(libc::RLIMIT_NOFILE, &mut lim) != 0 {
+            return None;
+        }
+        if lim.rlim_cur < lim.rlim_max {
+            let want = libc::rlimit { rlim_cur: lim.rlim_max, rlim_max: lim.rlim_max };
+            if libc::setrlimit(libc::RLIMIT_NOFILE, &want) == 0 {
+                lim = want;
+            }
+        }
+    }
+    Some((lim.rlim_cur as u64, lim.rlim_max as u64))
+}
+
+/// File descriptors a process with `links` per-robot stage services and a team of `n` needs,
+/// with margin: six per service it connects to, plus the shared services and the usual few.
+pub fn fds_needed(links: usize, n: usize) -> u64 {
+    (6 * links + 2 * n + 64) as u64
+}
+
+/// Raises the limit and checks it against `needed`: returns an explanation when it is too low.
+pub fn ensure_nofile(role: &str, needed: u64) -> Result<(), String> {
+    match raise_nofile() {
+        Some((soft, hard)) if soft >= needed => {
+            debug!(soft, hard, needed, "open-file limit");
+            Ok(())
+        }
+        Some((soft, hard)) => Err(format!(
+            "{role}: needs about {needed} open files but RLIMIT_NOFILE is {soft} (hard limit {hard}); \
+             raise it (`ulimit -n {needed}`, or the hard limit in /etc/security/limits.conf or the \
+             service manager) and start again"
+        )),
+        None => {
+            warn!("{role}: cannot read RLIMIT_NOFILE; going on");
+            Ok(())
+        }
+    }
+}
