@@ -77,13 +77,19 @@ impl<T: Payload> FanIn<T> {
     /// termination behave as in [`Topic::recv_until`]; `on_msg` should
     /// [`PeerSet::mark_done`] the peers that delivered, so that the wait blocks on one that
     /// has not.
-    pub fn recv_until<F>(&mut self, deadline: Instant, peers: &mut PeerSet, mut on_msg: F) -> Result<(), RecvError>
+    pub fn recv_until<F>(
+        &mut self,
+        deadline: Instant,
+        peers: &mut PeerSet,
+        mut on_msg: F,
+    ) -> Result<(), RecvError>
     where
         F: FnMut(usize, T, &mut PeerSet) -> Flow,
     {
         let Self { topics, liveness, next_termination_check } = self;
         let first = &topics[0];
-        let ctx = WaitContext { node: first.node(), options: first.options(), liveness, next_termination_check };
+        let ctx =
+            WaitContext { node: first.node(), options: first.options(), liveness, next_termination_check };
         let topics: &[Topic<T>] = topics;
         wait_loop(
             ctx,

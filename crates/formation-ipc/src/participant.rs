@@ -48,6 +48,7 @@ pub struct Participant {
     role: Role,
     name: String,
     pub(crate) node: Rc<Node<ipc::Service>>,
+    full_interval: Duration,
 }
 
 impl Participant {
@@ -66,7 +67,23 @@ impl Participant {
         // Installs the termination handler now rather than at the first wait, so that the
         // behaviour on SIGTERM does not depend on timing.
         let _ = node.wait(Duration::ZERO);
-        Ok(Self { run: run.clone(), role, name, node: Rc::new(node) })
+        Ok(Self {
+            run: run.clone(),
+            role,
+            name,
+            node: Rc::new(node),
+            full_interval: crate::liveness::DEFAULT_FULL_INTERVAL,
+        })
+    }
+
+    /// Sets the [`Liveness::full_interval`] of every monitor made afterwards (by
+    /// [`Participant::liveness`] and by the topics opened afterwards). A full listing reads
+    /// every node of the run, so in a run of N processes each listing costs O(N) and all of
+    /// them together O(N²) per interval: large runs should list less often (between listings,
+    /// peers are checked by pid in `/proc`).
+    pub fn with_full_liveness_interval(mut self, interval: Duration) -> Self {
+        self.full_interval = interval;
+        self
     }
 
     /// The run joined.
@@ -91,7 +108,9 @@ impl Participant {
 
     /// A liveness monitor for this run.
     pub fn liveness(&self) -> Liveness {
-        Liveness::with_config(&self.run, self.node.config().clone())
+        let mut l = Liveness::with_config(&self.run, self.node.config().clone());
+        l.set_full_interval(self.full_interval);
+        l
     }
 
     /// Whether SIGINT or SIGTERM was received.

@@ -69,12 +69,15 @@ pub fn run(spec: &RunSpec, robot: usize) -> Result<u8> {
     let mut method = sc.build_split(kind)?;
     let name = sc.names[robot].clone();
     let nb = neighbours(&sc.problem);
-    if let Err(e) = rlimit::ensure_nofile(&format!("agent {robot}"), rlimit::fds_needed(nb[robot].len() + 2, n)) {
+    if let Err(e) =
+        rlimit::ensure_nofile(&format!("agent {robot}"), rlimit::fds_needed(nb[robot].len() + 2, n))
+    {
         error!("{e}");
         return Ok(EXIT_REFUSED);
     }
     let participant = Participant::join(&spec.run, Role::Agent(robot as u32))
-        .with_context(|| format!("robot {robot} ({name}): cannot join run {}", spec.run))?;
+        .with_context(|| format!("robot {robot} ({name}): cannot join run {}", spec.run))?
+        .with_full_liveness_interval(super::full_liveness_interval(n));
     let peers_needed = !method.has_coordinator() && !sc.problem.formation.is_empty();
     let side = Side::Agent { robot, peers: peers_needed, stages: method.has_coordinator() };
     let mut topics = Topics::open(&participant, &nb, side, spec.wait)

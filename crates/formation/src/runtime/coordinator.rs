@@ -52,7 +52,8 @@ pub fn run(spec: &RunSpec, out: &Path) -> Result<u8> {
         return Ok(EXIT_REFUSED);
     }
     let participant = Participant::join(&spec.run, Role::Coordinator)
-        .with_context(|| format!("coordinator: cannot join run {}", spec.run))?;
+        .with_context(|| format!("coordinator: cannot join run {}", spec.run))?
+        .with_full_liveness_interval(super::full_liveness_interval(n));
     match participant.liveness().cleanup_stale(Duration::from_millis(200)) {
         Ok(r) => debug!(?r, "stale resources"),
         Err(e) => warn!("cleaning stale resources failed: {e}"),
@@ -457,7 +458,8 @@ impl Coordinator<'_, '_> {
                     }
                     for (r, (d, out)) in self.down.iter().zip(&topics.down_out).enumerate() {
                         let msg = DownMsg { run_tag: self.tag, step, stage, robot: r as u32, a: d.a, b: d.b };
-                        out.publish(&msg).map_err(|e| End::Peer { robot: Some(r), message: e.to_string() })?;
+                        out.publish(&msg)
+                            .map_err(|e| End::Peer { robot: Some(r), message: e.to_string() })?;
                     }
                     self.stage_count += 1;
                 }

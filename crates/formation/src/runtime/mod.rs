@@ -32,6 +32,14 @@ pub const EXIT_PEER: u8 = 4;
 /// Exit status: stopped by SIGINT/SIGTERM.
 pub const EXIT_TERMINATED: u8 = 130;
 
+/// How often a process of an `n`-robot run lists every node of the run to check its peers'
+/// liveness (between listings it checks their pids in `/proc`): at least every second, and
+/// every 50 ms per robot beyond, so that the listings of all processes together cost O(n)
+/// rather than O(n²) per second (a listing reads one file per process).
+pub fn full_liveness_interval(n: usize) -> Duration {
+    Duration::from_millis((50 * n as u64).max(1000))
+}
+
 /// What every process of a run is told.
 #[derive(Debug, Clone)]
 pub struct RunSpec {

@@ -62,7 +62,13 @@ pub struct Topics {
     pub ctl: Topic<Blob>,
 }
 
-fn options(limits: Limits, buffer: usize, wait: WaitStrategy, publish: bool, subscribe: bool) -> TopicOptions {
+fn options(
+    limits: Limits,
+    buffer: usize,
+    wait: WaitStrategy,
+    publish: bool,
+    subscribe: bool,
+) -> TopicOptions {
     let mut limits = limits;
     limits.subscriber_buffer = buffer;
     let mut o = TopicOptions::new(limits).wait(wait);
@@ -96,7 +102,12 @@ pub enum TopicsError {
 impl Topics {
     /// Opens every service this process uses; `nb` are the robots' constraint neighbours
     /// ([`neighbours`]), `nb.len()` the team size.
-    pub fn open(p: &Participant, nb: &[Vec<usize>], side: Side, wait: WaitStrategy) -> Result<Self, TopicsError> {
+    pub fn open(
+        p: &Participant,
+        nb: &[Vec<usize>],
+        side: Side,
+        wait: WaitStrategy,
+    ) -> Result<Self, TopicsError> {
         let n = nb.len();
         let agent = matches!(side, Side::Agent { .. });
         let up = |k: usize, publish: bool| -> Result<Topic<UpMsg>, OpenError> {
