@@ -238,6 +238,53 @@ fn ten_robots_run_to_the_end_under_penalty_and_projection() {
 }
 
 #[test]
+fn thirty_agents_on_two_cores_equal_formation_run_for_every_method() {
+    // configs/team30-ring.toml cut to 0.3 s (300 DP5 steps): 31 processes on two cores, per-robot
+    // uplink services (Method II: each agent reads only its 3 to 6 neighbours; I and III: the
+    // coordinator reads all 30 and answers each on its own service).
+    let _serial = serial();
+    let work = tempfile::tempdir().unwrap();
+    let scenario = long_scenario(work.path(), "team30-ring.toml", 0.3);
+    let s = scenario.to_str().unwrap();
+    for method in ["penalty", "lagrange", "projection"] {
+        let mp = work.path().join(format!("mp-{method}"));
+        let sp = work.path().join(format!("sp-{method}"));
+        let run = unique(&format!("t30{}", &method[..1]));
+        let (st, out, err) = run_to(
+            &["launch", s, "--method", method, "--out", mp.to_str().unwrap(), "--run", &run],
+            Duration::from_secs(90),
+        );
+        assert!(st.success(), "{method}: {st}\n{out}\n{err}");
+        let (st, _, err) = run_to(
+            &["run", s, "--method", method, "-q", "--out", sp.to_str().unwrap()],
+            Duration::from_secs(60),
+        );
+        assert!(st.success(), "{err}");
+        let d = max_position_difference(&mp.join("trajectory.csv"), &sp.join("trajectory.csv"), 30);
+        let sm = summary(&mp);
+        println!(
+            "team30 {method:<10}: {} s wall, max difference to formation run {d:.3e}",
+            sm["wall_time_s"]
+        );
+        assert_eq!(d, 0.0, "{method}");
+        assert_eq!(sm["status"], "completed");
+        assert_eq!(sm["steps"], 300);
+        assert_eq!(sm["runtime"]["processes"], 31);
+        assert_eq!(sm["metrics"], summary(&sp)["metrics"], "{method}: the same metrics, to the bit");
+        // Linear traffic: under II an agent receives exactly its neighbours' uplinks (no
+        // message of a non-neighbour reaches it); under I and III one downlink per stage.
+        let stages = 300 * 6;
+        let agents = sm["runtime"]["agents"].as_array().unwrap();
+        let received: u64 = agents.iter().map(|a| a["received"].as_u64().unwrap()).sum();
+        let skipped: u64 = agents.iter().map(|a| a["skipped"].as_u64().unwrap()).sum();
+        let expected = if method == "penalty" { 2 * 57 * stages } else { 30 * stages };
+        assert_eq!((received, skipped), (expected as u64, 0), "{method}");
+        assert!(leftovers(&run).is_empty(), "leftovers of {run}: {:?}", leftovers(&run));
+        assert!(processes_with(&run).is_empty(), "processes of {run} outlive the launcher");
+    }
+}
+
+#[test]
 fn a_numerical_failure_keeps_the_same_trajectory_as_formation_run() {
     // Ch7 case 4 stops at the collinear singularity under Methods I and III (exit 3): the
     // multi-process trajectory must end on the same last completed step as `formation run`'s.
