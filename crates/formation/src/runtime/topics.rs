@@ -143,7 +143,14 @@ impl Topics {
             up_in,
             down_own,
             down_out,
-            rec: p.topic("rec", options(many, 4096, wait, agent, !agent))?,
+            rec: p.topic("rec", {
+                // No wake-up per record: the coordinator drains them at its own pace (every
+                // stage under I and III, within a poll-then-block timeout under II), which
+                // spares it n wake-ups per step.
+                let mut o = options(many, 4096, wait, agent, !agent);
+                o.notify = false;
+                o
+            })?,
             status: p.topic("status", options(many, 64, wait, agent, !agent))?,
             ctl: p.topic("ctl", options(Limits::for_ports(1, n + 1), 16, wait, !agent, agent))?,
         })
