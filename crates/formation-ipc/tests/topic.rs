@@ -96,3 +96,60 @@ fn invalid_topics_are_rejected() {
     drop(a);
     formation_ipc::purge_run_files(&run).unwrap();
 }
+
+#[test]
+fn fan_in_receives_from_every_topic_with_its_index_and_is_bounded() {
+    let run = RunId::unique("t-fanin").unwrap();
+    let rx = Participant::join(&run, Role::Coordinator).unwrap();
+    let senders: Vec<Participant> =
+        (0..3).map(|k| Participant::join(&run, Role::Agent(k)).unwrap()).collect();
+    for wait in [WaitStrategy::Block, WaitStrategy::DEFAULT] {
+        let one_way = |publish: bool| {
+            let mut o = TopicOptions::new(Limits::for_ports(1, 1)).wait(wait);
+            o.liveness_interval = Duration::from_millis(20);
+            o.publish = publish;
+            o.subscribe = !publish;
+            o
+        };
+        // Subscribers first, so that no sample is published before its reader exists.
+        let inputs: Vec<_> =
+            (0..3).map(|k| rx.topic::<Ping>(&format!("up/{k}"), one_way(false)).unwrap()).collect();
+        let outs: Vec<_> = senders
+            .iter()
+            .enumerate()
+            .map(|(k, p)| p.topic::<Ping>(&format!("up/{k}"), one_way(true)).unwrap())
+            .collect();
+        let mut fan = formation_ipc::FanIn::new(inputs).unwrap();
+        assert_eq!(fan.len(), 3);
+        let names: Vec<String> = senders.iter().map(|p| p.node_name().to_owned()).collect();
+        // Published in reverse order, two from sender 1: each arrives with its topic's index.
+        for k in [2u32, 1, 0, 1] {
+            outs[k as usize].publish(&Ping { seq: u64::from(k), from: k, value: 0.0 }).unwrap();
+        }
+        let mut peers = PeerSet::new(names.clone());
+        let mut got = Vec::new();
+        fan.recv_until(Instant::now() + Duration::from_secs(2), &mut peers, |i, m, peers| {
+            assert_eq!(m.from as usize, i, "message of sender {} under index {i}", m.from);
+            got.push(i);
+            peers.mark_done(i);
+            if got.len() == 4 {
+                Flow::Done
+            } else {
+                Flow::Continue
+            }
+        })
+        .unwrap();
+        got.sort_unstable();
+        assert_eq!(got, vec![0, 1, 1, 2], "{wait:?}");
+        // Nothing more: the wait ends at the deadline, naming the peers still awaited.
+        let mut peers = PeerSet::new(names.clone());
+        peers.mark_done(0);
+        let err = fan
+            .recv_until(Instant::now() + Duration::from_millis(100), &mut peers, |_, _, _| Flow::Continue)
+            .unwrap_err();
+        match err {
+            RecvError::Timeout { awaited, .. } => assert_eq!(awaited, names[1..].to_vec()),
+            e => panic!("expected a timeout, got {e:?}"),
+        }
+    }
+}
