@@ -103,7 +103,7 @@ fn henneberg(pts: &[P], reach: f64) -> Vec<(usize, usize)> {
 /// A V of 4L + 2 points on the unit triangular lattice: two arms, two rows wide, opening 120°,
 /// apex at the origin pointing along +x.
 fn v_shape(n: usize) -> Vec<P> {
-    assert!(n >= 6 && (n - 2) % 4 == 0, "a V has 4L + 2 robots");
+    assert!(n >= 6 && (n - 2).is_multiple_of(4), "a V has 4L + 2 robots");
     let l = (n - 2) / 4;
     let (s, c) = (3f64.sqrt() / 2.0, 0.5);
     let mut pts = vec![[0.0, 0.0], [-1.0, 0.0]];
@@ -121,7 +121,7 @@ fn v_shape(n: usize) -> Vec<P> {
 /// A ring of n points (n even) on two concentric circles, alternating, spacing 1 on the outer
 /// one and unit spokes.
 fn ring_shape(n: usize) -> Vec<P> {
-    assert!(n >= 8 && n % 2 == 0);
+    assert!(n >= 8 && n.is_multiple_of(2));
     let m = n / 2;
     let step = 2.0 * PI / m as f64;
     let r_out = 0.5 / (step / 2.0).sin();

@@ -21,7 +21,7 @@ pub fn raise_nofile() -> Option<(u64, u64)> {
             }
         }
     }
-    Some((lim.rlim_cur as u64, lim.rlim_max as u64))
+    Some((lim.rlim_cur, lim.rlim_max))
 }
 
 /// File descriptors a process with `links` per-robot stage services and a team of `n` needs,
