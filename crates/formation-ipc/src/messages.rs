@@ -1,8 +1,8 @@
 //! The fixed-layout messages of a formation run, shared by every process.
 //!
 //! Hot path (one per robot per integration stage), zero-copy `#[repr(C)]`:
-//! - [`UpMsg`]: a robot's uplink of one stage (`formation/<run>/up`);
-//! - [`DownMsg`]: the coordinator's answer to one robot for one stage (`formation/<run>/down`);
+//! - [`UpMsg`]: a robot's uplink of one stage (robot k's own service `formation/<run>/up/<k>`);
+//! - [`DownMsg`]: the coordinator's answer to one robot for one stage (`formation/<run>/down/<k>`);
 //! - [`RecMsg`]: a robot's state after a completed step, for the trajectory (`formation/<run>/rec`).
 //!
 //! Variable-size data (handshake, control, reports) travels as a [`Blob`] whose bytes are
@@ -13,8 +13,9 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 
-/// Version of the protocol; the handshake refuses agents with another one.
-pub const PROTOCOL_VERSION: u32 = 1;
+/// Version of the protocol; the handshake refuses agents with another one. 2: per-robot `up/<k>`
+/// and `down/<k>` services instead of one shared `up` and `down`.
+pub const PROTOCOL_VERSION: u32 = 2;
 
 /// 64-bit FNV-1a of a run id: the tag every message carries.
 pub fn run_tag(run: &str) -> u64 {
