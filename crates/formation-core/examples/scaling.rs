@@ -13,7 +13,7 @@
 //! field: a quadratic attraction to a target beyond the team and four FIRAS discs around it,
 //! outside their influence distance (evaluated, never active). Every method runs its split
 //! form composed in one process (`Composed`), as `formation run` integrates; Method III with
-//! the independent coordinates x₀, y₀, x₁.
+//! its automatic choice of independent coordinates (`independent = "auto"`).
 //!
 //! One measurement times `advance()` + `sample()` (the step loop of `formation run`) over at
 //! least two steps and at least `--budget` seconds; each point is the median of `--repeats`

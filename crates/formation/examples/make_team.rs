@@ -216,7 +216,12 @@ fn presets(name: &str) -> Option<Preset> {
             target: [12.0, 12.0],
             tolerance: 0.5,
             workspace: 40.0,
-            obstacles: vec![([-9.0, 3.0], 2.0), ([4.0, -8.0], 2.0), ([-2.0, 14.0], 2.5), ([15.0, 1.0], 1.5)],
+            obstacles: vec![
+                ([-12.0, 6.0], 2.0),
+                ([6.0, -10.0], 2.0),
+                ([-2.0, 14.0], 2.5),
+                ([15.0, 1.0], 1.5),
+            ],
             kappa: 6.5,
             k_f: 20.0,
             t_final: 12.0,
@@ -296,8 +301,13 @@ fn main() {
     }
     let _ = writeln!(w, "\n[methods.penalty]\nk_s = {:?}\nk_d = 0.0", p.k_s);
     let (a, b, c) = p.independent;
-    let _ =
-        writeln!(w, "\n[methods.projection]\nsigma = 10.0\n# R{a}.x, R{a}.y and R{b}.{c}: {}.", p.comment);
-    let _ = writeln!(w, "independent = [\"R{a}.x\", \"R{a}.y\", \"R{b}.{c}\"]");
+    let _ = writeln!(
+        w,
+        "\n[methods.projection]\nsigma = 10.0\n# The automatic choice of independent coordinates, re-picked when J_d's conditioning\n\
+         # degrades. A fixed choice that also works for this motion: [\"R{a}.x\", \"R{a}.y\", \"R{b}.{c}\"]\n\
+         # ({}).",
+        p.comment
+    );
+    let _ = writeln!(w, "independent = \"auto\"");
     print!("{t}");
 }

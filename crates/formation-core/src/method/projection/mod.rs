@@ -72,6 +72,14 @@ pub const DEFAULT_REPICK_BELOW: f64 = 5e-2;
 /// Re-analyse the static pivot order at a step start when the pivot quality falls below this.
 const REANALYZE_BELOW: f64 = 1e-2;
 
+/// A re-pick also needs the rcond to have fallen below this fraction of its value right after
+/// the last pick. Large minimally rigid teams are ill-conditioned at every orientation (a
+/// 10 × 10 lattice's best J_d has rcond ≈ 4 × 10⁻⁴, below any useful absolute threshold): on
+/// `team100-grid` the absolute test alone re-picked at 3102 of 12 000 steps, ending with a
+/// worse minimum rcond than one fixed choice. Small teams are unaffected (turn360's choices
+/// start at 0.25–0.45, so `repick_below` = 5 × 10⁻² decides there).
+const REPICK_DROP: f64 = 0.5;
+
 /// Parameters of Method III.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ProjectionParams {
@@ -114,6 +122,8 @@ pub struct Projection {
     jd: Vec<f64>,
     lu: SparseLu,
     history: Repicks,
+    /// rcond of J_d right after the last pick (∞ before the first factorization).
+    rcond_at_pick: f64,
     picker: choice::Picker,
     /// The latest pick (compared with the current choice before anything is rebuilt).
     picked: Vec<usize>,
@@ -226,6 +236,7 @@ impl Projection {
             jd: Vec::with_capacity(4 * m),
             lu: SparseLu::default(),
             history: Repicks::new(k),
+            rcond_at_pick: f64::INFINITY,
             picker: choice::Picker::default(),
             picked: Vec::with_capacity(k),
             q: vec![Vec2::zeros(); n],
@@ -393,7 +404,11 @@ impl Projection {
         }
         let step_start = at.t == at.step_start;
         let mut rcond = self.factor(step_start);
-        if auto && may_repick && step_start && rcond < self.params.repick_below {
+        if self.rcond_at_pick.is_infinite() {
+            self.rcond_at_pick = rcond;
+        }
+        let repick_at = self.params.repick_below.min(REPICK_DROP * self.rcond_at_pick);
+        if auto && may_repick && step_start && rcond < repick_at {
             // Picking again allocates nothing; only a different choice is rebuilt (and
             // analysed, which allocates: once per re-pick).
             self.picker.pick(&self.q, &self.edges, k, &mut self.picked);
@@ -402,6 +417,7 @@ impl Projection {
                 self.set_choice(&ind);
                 let before = rcond;
                 rcond = self.factor(true);
+                self.rcond_at_pick = rcond;
                 self.history.push(at.t, before, rcond, &ind);
                 self.picked = ind;
             }
