@@ -25,7 +25,7 @@ use faer::sparse::linalg::cholesky::simplicial::{
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 
 use crate::condest;
-use crate::linalg::FactorError;
+use crate::linalg::{self, FactorError};
 
 /// A symbolic analysis that failed (the pattern is too large for faer's index type or its
 /// workspace could not be sized).
@@ -58,7 +58,16 @@ pub struct SparseCholesky {
     tmp: [Vec<f64>; 2],
     /// Scratch of the condition estimate (3 n) and of the 1-norm (n).
     work: Vec<f64>,
+    /// Small matrices (n ≤ [`DENSE_UP_TO`]): `P A Pᵀ` factored densely in place, and its exact
+    /// inverse for the rcond (n × n each). `None` for the sparse path.
+    dense: Option<(Vec<f64>, Vec<f64>)>,
 }
+
+/// Up to this dimension the factorization is dense (in-place Cholesky, exact rcond from the
+/// inverse): at chapter 7's three constraints the sparse path's permutations, faer's dispatch and
+/// the estimator's solves cost 4.3 µs per DP5 step against 3.2 µs dense (docs/scaling.md); the
+/// two break even below 10 robots (17 constraints).
+pub const DENSE_UP_TO: usize = 8;
 
 impl std::fmt::Debug for SparseCholesky {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -84,6 +93,7 @@ impl Clone for SparseCholesky {
             mem: MemBuffer::new(factorize_simplicial_numeric_llt_scratch::<usize, f64>(self.n)),
             tmp: self.tmp.clone(),
             work: self.work.clone(),
+            dense: self.dense.clone(),
         }
     }
 }
@@ -151,6 +161,7 @@ impl SparseCholesky {
             mem,
             tmp: [vec![0.0; n], vec![0.0; n]],
             work: vec![0.0; 3 * n],
+            dense: (n <= DENSE_UP_TO).then(|| (vec![0.0; n * n], vec![0.0; n * n])),
         })
     }
 
@@ -202,6 +213,19 @@ impl SparseCholesky {
     /// Refactors numerically from the current values. On failure, the pivot is reported in
     /// original numbering with the value it had (0 when faer does not report it).
     pub fn factor(&mut self) -> Result<(), FactorError> {
+        if let Some((d, _)) = &mut self.dense {
+            let n = self.n;
+            d.fill(0.0);
+            for c in 0..n {
+                for p in self.col_ptr[c]..self.col_ptr[c + 1] {
+                    let r = self.row_idx[p];
+                    d[r * n + c] = self.values[p];
+                    d[c * n + r] = self.values[p];
+                }
+            }
+            return linalg::cholesky(d, n)
+                .map_err(|e| FactorError { pivot: self.perm[e.pivot], value: e.value });
+        }
         let a = SparseColMatRef::new(
             SymbolicSparseColMatRef::new_checked(self.n, self.n, &self.col_ptr, None, &self.row_idx),
             &self.values,
@@ -226,7 +250,10 @@ impl SparseCholesky {
     /// Solves `A x = b` in place with the last factorization.
     pub fn solve(&mut self, b: &mut [f64]) {
         let [t, _] = &mut self.tmp;
-        solve_with(&self.symbolic, &self.l_values, &self.perm, t, b);
+        match &self.dense {
+            Some((d, _)) => dense_solve(d, &self.perm, t, b),
+            None => solve_with(&self.symbolic, &self.l_values, &self.perm, t, b),
+        }
     }
 
     /// Reciprocal 1-norm condition number estimate `1 / (‖A‖₁ est ‖A⁻¹‖₁)` with the last
@@ -234,6 +261,14 @@ impl SparseCholesky {
     /// [`norm1`](Self::norm1) before factoring. An upper bound on the exact value, equal to it in
     /// most cases.
     pub fn rcond(&mut self, norm_a: f64) -> f64 {
+        if let Some((d, inv)) = &mut self.dense {
+            // Exact: ‖A⁻¹‖₁ from the whole inverse (n solves), the permutation aside (it
+            // does not change a 1-norm).
+            let n = self.n;
+            let col = &mut self.work[..n];
+            linalg::inverse(n, inv, col, |b| linalg::cholesky_solve(d, n, b));
+            return linalg::rcond_from_inverse(norm_a, inv, self.n);
+        }
         let (sym, l, perm) = (&self.symbolic, &self.l_values, &self.perm);
         let [t1, t2] = &mut self.tmp;
         let inv = condest::inverse_norm1(
@@ -243,6 +278,18 @@ impl SparseCholesky {
             |b| solve_with(sym, l, perm, t2, b),
         );
         condest::rcond_estimate(norm_a, inv)
+    }
+}
+
+/// `b ← Pᵀ (P A Pᵀ)⁻¹ P b` with `P A Pᵀ` densely factored in `l`.
+fn dense_solve(l: &[f64], perm: &[usize], t: &mut [f64], b: &mut [f64]) {
+    let n = perm.len();
+    for k in 0..n {
+        t[k] = b[perm[k]];
+    }
+    linalg::cholesky_solve(l, n, t);
+    for k in 0..n {
+        b[perm[k]] = t[k];
     }
 }
 
@@ -348,6 +395,9 @@ mod tests {
             let exact = linalg::rcond1(norm, n, &mut vec![0.0; n], |v| linalg::cholesky_solve(&l, n, v));
             let est = ch.rcond(norm);
             assert!(est >= exact * (1.0 - 1e-10) && est <= 10.0 * exact, "n = {n}: {est} vs {exact}");
+            if n <= DENSE_UP_TO {
+                assert!((est / exact - 1.0).abs() < 1e-10, "n = {n}: the dense path's rcond is exact");
+            }
             // Refactoring new values in the same pattern gives the new solution.
             let a2: Vec<f64> =
                 a.iter().enumerate().map(|(k, v)| if k % (n + 1) == 0 { v * 2.0 } else { *v }).collect();
