@@ -70,6 +70,27 @@ fn target_must_be_in_free_space() {
 }
 
 #[test]
+fn a_robot_in_an_obstacle_is_reported_even_when_the_target_is_in_one_too() {
+    // The target's problem invalidates the navigation term; the robot is still checked against
+    // the obstacles as written.
+    let text = base().replacen("position = [2.5, 2.5]", "position = [0.2, 0.1]", 1).replacen(
+        "position = [-2.0, -3.0]",
+        "position = [0.5, 0.5]",
+        1,
+    );
+    let err = Scenario::from_str(&text, Path::new("mutated.toml")).expect_err("two problems");
+    let shown = err.to_string();
+    assert!(
+        err.issues.iter().any(|i| i.field == "field.terms[0]" && i.problem.contains("inside obstacle")),
+        "{shown}"
+    );
+    assert!(
+        err.issues.iter().any(|i| i.field == "robots[0].position" && i.problem.contains("not in free space")),
+        "{shown}"
+    );
+}
+
+#[test]
 fn edges_must_name_existing_robots() {
     rejects(
         r#"{ between = ["B", "C"], length = 1.0 }"#,

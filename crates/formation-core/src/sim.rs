@@ -317,7 +317,7 @@ impl Probe {
         Ok(Sample {
             t: at.t,
             formation_error: p.formation.formation_error(&self.q, at),
-            residual: self.c.iter().map(|c| c * c).sum::<f64>().sqrt(),
+            residual: self.c.iter().fold(0.0, |acc, c| acc + c * c).sqrt(),
             centroid_distance: (centroid - p.target).norm(),
             clearance,
             rcond,

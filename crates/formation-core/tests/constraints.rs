@@ -70,3 +70,12 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn a_group_without_constraints_has_formation_error_plus_zero() {
+    // An empty f64 sum is −0.0; summaries of free groups must say 0, not -0.
+    let f = formation_core::formation::Formation::none(3);
+    let q = [Vec2::new(0.0, 0.0); 3];
+    let e = f.formation_error(&q, Instant::at(0.0));
+    assert!(e == 0.0 && e.is_sign_positive(), "{e:?}");
+}

@@ -218,7 +218,8 @@ impl Formation {
                 let r = (q[e.i] - q[e.j]).norm() - e.length.eval(at).c;
                 r * r
             })
-            .sum::<f64>()
+            // Not `sum`: an empty f64 sum is −0.0, which a free group would report as "-0.0".
+            .fold(0.0, |acc, r2| acc + r2)
             .sqrt()
     }
 }

@@ -219,6 +219,28 @@ fn sphere_world_issues(
 
 /// What blocks q, for messages: "inside field.terms[0].obstacles[1] (centre [0, 1], radius
 /// 0.5) by 0.359", "outside the workspace of field.terms[0] …"; None if nothing does.
+/// For a navigation term that failed validation (so `terms` lacks it and the field cannot
+/// measure clearance), whether `q` lies in one of its discs as written: the robots' free-space
+/// problems are then still reported beside the term's own.
+fn inside_unbuilt_obstacle(cfg: &[TermCfg], terms: &[(usize, Term)], q: Vec2) -> Option<String> {
+    for (k, t) in cfg.iter().enumerate() {
+        let TermCfg::Navigation { obstacles, .. } = t else { continue };
+        if terms.iter().any(|(built, _)| *built == k) {
+            continue;
+        }
+        for (i, o) in obstacles.iter().enumerate() {
+            let depth = o.radius - (q - v(o.center)).norm();
+            if depth >= 0.0 {
+                return Some(format!(
+                    "inside field.terms[{k}].obstacles[{i}] (centre {:?}, radius {}) by {depth:.3}",
+                    o.center, o.radius
+                ));
+            }
+        }
+    }
+    None
+}
+
 fn blocked_by(terms: &[(usize, Term)], q: Vec2) -> Option<String> {
     let mut what = vec![];
     for (k, t) in terms {
@@ -452,7 +474,13 @@ pub(super) fn validate(file: &ScenarioFile, check_default_method: bool) -> Resul
         let model_name = r.model.clone().or(d.model.clone()).unwrap_or_else(|| "point_dynamic".into());
         let m = model(&mut c, &f, &model_name, r.k_p.or(d.k_p), r.k_phi.or(d.k_phi));
         if c.finite2(&format!("{f}.position"), r.position) {
-            if let Some(cl) = field.clearance(v(r.position)) {
+            if let Some(why) = inside_unbuilt_obstacle(&file.field.terms, &terms, v(r.position)) {
+                c.add(
+                    format!("{f}.position"),
+                    format!("robot {} at {:?} is not in free space: {why}", r.name, r.position),
+                    "move the robot out of the obstacles and into the workspace",
+                );
+            } else if let Some(cl) = field.clearance(v(r.position)) {
                 if cl <= 0.0 {
                     c.add(
                         format!("{f}.position"),
