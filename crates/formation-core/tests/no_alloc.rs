@@ -44,14 +44,7 @@ fn stepping_and_sampling_do_not_allocate() {
             let (p, init) = case1::problem();
             let m = case1::method(&p, kind, split);
             let mut sim = Simulation::new(p, m, &init, case1::config()).unwrap();
-            // Warm up once (nothing is lazily allocated, but be fair to the first call).
-            sim.advance().unwrap();
-            let before = ALLOCATIONS.load(Ordering::SeqCst);
-            for _ in 0..500 {
-                sim.sample().unwrap();
-                assert!(sim.advance().unwrap());
-            }
-            let n = ALLOCATIONS.load(Ordering::SeqCst) - before;
+            let n = allocations_in_500_steps(&mut sim);
             assert_eq!(
                 n,
                 0,
@@ -79,13 +72,7 @@ fn method_iii_auto_choice_does_not_allocate_while_it_keeps_its_choice() {
         let inner = Projection::new(&p, params).unwrap();
         let m: Box<dyn Method> = if split { Box::new(Composed::new(inner, 3)) } else { Box::new(inner) };
         let mut sim = Simulation::new(p, m, &init, case1::config()).unwrap();
-        sim.advance().unwrap();
-        let before = ALLOCATIONS.load(Ordering::SeqCst);
-        for _ in 0..500 {
-            sim.sample().unwrap();
-            assert!(sim.advance().unwrap());
-        }
-        let n = ALLOCATIONS.load(Ordering::SeqCst) - before;
+        let n = allocations_in_500_steps(&mut sim);
         let repicks = sim.method().repicks().unwrap().count();
         assert_eq!(repicks, 0, "the choice changed, so this test measured nothing");
         assert_eq!(
@@ -95,4 +82,16 @@ fn method_iii_auto_choice_does_not_allocate_while_it_keeps_its_choice() {
             if split { "split" } else { "centralized" }
         );
     }
+}
+
+/// Allocations counted over 500 sampled steps, after one warm-up step (nothing is lazily
+/// allocated, but be fair to the first call).
+fn allocations_in_500_steps(sim: &mut Simulation) -> usize {
+    sim.advance().unwrap();
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    for _ in 0..500 {
+        sim.sample().unwrap();
+        assert!(sim.advance().unwrap());
+    }
+    ALLOCATIONS.load(Ordering::SeqCst) - before
 }

@@ -95,6 +95,20 @@ pub struct Formation {
     kinks: Vec<f64>,
 }
 
+/// Edge `edge` joins two distinct existing robots of `n`: the check every edge list passes,
+/// here and in the rigidity analysis (which, unlike a formation, accepts repeated pairs).
+pub(crate) fn check_endpoints(edge: usize, i: usize, j: usize, n: usize) -> Result<(), FormationError> {
+    for robot in [i, j] {
+        if robot >= n {
+            return Err(FormationError::UnknownRobot { edge, robot, n });
+        }
+    }
+    if i == j {
+        return Err(FormationError::SelfLoop { edge, robot: i });
+    }
+    Ok(())
+}
+
 impl Formation {
     /// Builds and validates a formation over `n_robots` robots.
     pub fn new(n_robots: usize, edges: Vec<Edge>) -> Result<Self, FormationError> {
@@ -102,14 +116,7 @@ impl Formation {
         // Unordered robot pair → first edge joining it (linear in m, not quadratic).
         let mut seen = std::collections::HashMap::with_capacity(edges.len());
         for (k, e) in edges.iter().enumerate() {
-            for r in [e.i, e.j] {
-                if r >= n_robots {
-                    return Err(FormationError::UnknownRobot { edge: k, robot: r, n: n_robots });
-                }
-            }
-            if e.i == e.j {
-                return Err(FormationError::SelfLoop { edge: k, robot: e.i });
-            }
+            check_endpoints(k, e.i, e.j, n_robots)?;
             if let Some(&first) = seen.get(&(e.i.min(e.j), e.i.max(e.j))) {
                 return Err(FormationError::Duplicate { first, second: k, i: e.i, j: e.j });
             }

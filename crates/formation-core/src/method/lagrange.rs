@@ -18,8 +18,8 @@
 use serde::{Deserialize, Serialize};
 
 use super::{
-    arr, finite, pos_vel, require_point_dynamic, v2, Downlink, Method, MethodError, MethodKind, RobotInit,
-    RobotKinematics, Split, Uplink,
+    arr, finite, pos_vel, require_point_dynamic, v2, write_pos_vel, Downlink, Method, MethodError,
+    MethodKind, RobotInit, RobotKinematics, Split, Uplink,
 };
 use crate::formation::EdgeEval;
 use crate::problem::Problem;
@@ -194,9 +194,7 @@ impl Method for Lagrange {
         init: &[RobotInit],
         x: &mut [f64],
     ) -> Result<(), MethodError> {
-        for (r, i) in init.iter().enumerate() {
-            x[4 * r..4 * r + 4].copy_from_slice(&[i.position.x, i.position.y, i.velocity.x, i.velocity.y]);
-        }
+        write_pos_vel(init, x);
         Ok(())
     }
 

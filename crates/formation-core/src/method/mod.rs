@@ -187,6 +187,13 @@ pub trait Split: Method {
     ) -> Result<(), MethodError>;
 }
 
+/// Writes the initial conditions as a `[x, y, ẋ, ẏ]`-per-robot state (Methods I, II and III).
+pub(crate) fn write_pos_vel(init: &[RobotInit], x: &mut [f64]) {
+    for (r, i) in init.iter().enumerate() {
+        x[4 * r..4 * r + 4].copy_from_slice(&[i.position.x, i.position.y, i.velocity.x, i.velocity.y]);
+    }
+}
+
 /// Reads robot `r`'s position and velocity from a `[x, y, ẋ, ẏ]`-per-robot state.
 #[inline]
 pub(crate) fn pos_vel(x: &[f64], r: usize) -> (Vec2, Vec2) {

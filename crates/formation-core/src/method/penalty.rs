@@ -9,8 +9,8 @@
 use serde::{Deserialize, Serialize};
 
 use super::{
-    finite, pos_vel, require_point_dynamic, v2, Downlink, Method, MethodError, MethodKind, RobotInit,
-    RobotKinematics, Split, Uplink,
+    finite, pos_vel, require_point_dynamic, v2, write_pos_vel, Downlink, Method, MethodError, MethodKind,
+    RobotInit, RobotKinematics, Split, Uplink,
 };
 use crate::problem::Problem;
 use crate::time::Instant;
@@ -99,9 +99,7 @@ impl Method for Penalty {
         init: &[RobotInit],
         x: &mut [f64],
     ) -> Result<(), MethodError> {
-        for (r, i) in init.iter().enumerate() {
-            x[4 * r..4 * r + 4].copy_from_slice(&[i.position.x, i.position.y, i.velocity.x, i.velocity.y]);
-        }
+        write_pos_vel(init, x);
         Ok(())
     }
 

@@ -86,8 +86,8 @@ pub(crate) fn write_svg_png<F: Figure>(fig: &F, stem: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Averages every 2 × 2 block of an RGB image `w × h` (both even).
-fn halve(src: &[u8], w: usize, h: usize) -> Vec<u8> {
+/// Averages every 2 × 2 block of an RGB image `w × h` (both even): supersampled bitmaps.
+pub(super) fn halve(src: &[u8], w: usize, h: usize) -> Vec<u8> {
     let (sw, sh) = (w / 2, h / 2);
     let mut out = vec![0u8; 3 * sw * sh];
     for y in 0..sh {

@@ -17,7 +17,7 @@ use super::color::{contour_color, Rgb, INK};
 use super::field::PointKind;
 use super::font;
 use super::frame::{de, TICK_EM, TITLE_EM};
-use super::render::Scale;
+use super::render::{halve, Scale};
 
 /// The figure. See [`surface`].
 #[derive(Clone, Copy)]
@@ -187,20 +187,4 @@ fn draw<DB: DrawingBackend>(
 enum Item {
     Cell { ij: (usize, usize), quad: [(f64, f64, f64); 4], mean: f64 },
     Marker { at: (f64, f64, f64), kind: PointKind },
-}
-
-/// Averages every 2 × 2 block of an RGB image `w × h` (both even).
-fn halve(src: &[u8], w: usize, h: usize) -> Vec<u8> {
-    let (sw, sh) = (w / 2, h / 2);
-    let mut out = vec![0u8; 3 * sw * sh];
-    for y in 0..sh {
-        for x in 0..sw {
-            for c in 0..3 {
-                let at = |dx: usize, dy: usize| u16::from(src[3 * ((2 * y + dy) * w + 2 * x + dx) + c]);
-                let sum = at(0, 0) + at(1, 0) + at(0, 1) + at(1, 1);
-                out[3 * (y * sw + x) + c] = ((sum + 2) / 4) as u8;
-            }
-        }
-    }
-    out
 }

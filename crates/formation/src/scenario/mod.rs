@@ -105,17 +105,22 @@ pub fn fnv1a(bytes: &[u8]) -> u64 {
     h
 }
 
+/// The file's text, or the one issue saying why it cannot be read.
+fn read(path: &Path) -> Result<String, ScenarioError> {
+    std::fs::read_to_string(path).map_err(|e| ScenarioError {
+        path: path.to_path_buf(),
+        issues: vec![Issue {
+            field: "(file)".into(),
+            problem: format!("cannot be read: {e}"),
+            fix: "check the path and its permissions".into(),
+        }],
+    })
+}
+
 impl Scenario {
     /// Reads, parses and validates a scenario file.
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError {
-            path: path.to_path_buf(),
-            issues: vec![Issue {
-                field: "(file)".into(),
-                problem: format!("cannot be read: {e}"),
-                fix: "check the path and its permissions".into(),
-            }],
-        })?;
+        let text = read(path)?;
         Self::from_str(&text, path)
     }
 
@@ -127,14 +132,7 @@ impl Scenario {
     /// Reads and validates a file without asking whether its default method can run it (for
     /// `formation rigidity`, which reports what a method would refuse).
     pub fn load_any_method(path: &Path) -> Result<Self, ScenarioError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError {
-            path: path.to_path_buf(),
-            issues: vec![Issue {
-                field: "(file)".into(),
-                problem: format!("cannot be read: {e}"),
-                fix: "check the path and its permissions".into(),
-            }],
-        })?;
+        let text = read(path)?;
         Self::parse(&text, path, false)
     }
 

@@ -20,29 +20,16 @@ pub use henneberg::{henneberg, Henneberg, ShapeError, SIN_COLLINEAR, SIN_MIN};
 pub use matrix::{rigidity_rank, Infinitesimal, MAX_ROBOTS, RANK_TOL};
 use pebble::PebbleGame;
 
+use super::constraints::check_endpoints;
+use super::FormationError;
 use crate::Vec2;
 
 /// An edge list that cannot be analyzed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum RigidityError {
-    /// An edge names a vertex that does not exist.
-    #[error("edge {edge} names robot {robot}, but there are only {n} robots")]
-    UnknownRobot {
-        /// Edge index.
-        edge: usize,
-        /// Offending index.
-        robot: usize,
-        /// Number of robots.
-        n: usize,
-    },
-    /// An edge joins a vertex to itself.
-    #[error("edge {edge} joins robot {robot} to itself")]
-    SelfLoop {
-        /// Edge index.
-        edge: usize,
-        /// Robot index.
-        robot: usize,
-    },
+    /// An edge names a robot that does not exist, or joins one to itself.
+    #[error(transparent)]
+    Edge(#[from] FormationError),
     /// Positions of the wrong length.
     #[error("{got} positions for {n} robots")]
     Positions {
@@ -264,14 +251,7 @@ pub fn analyze(
     positions: Option<&[Vec2]>,
 ) -> Result<RigidityReport, RigidityError> {
     for (k, &(i, j)) in edges.iter().enumerate() {
-        for r in [i, j] {
-            if r >= n {
-                return Err(RigidityError::UnknownRobot { edge: k, robot: r, n });
-            }
-        }
-        if i == j {
-            return Err(RigidityError::SelfLoop { edge: k, robot: i });
-        }
+        check_endpoints(k, i, j, n)?;
     }
     if let Some(p) = positions {
         if p.len() != n {

@@ -39,8 +39,8 @@ use serde::{Deserialize, Serialize};
 
 use self::choice::Repicks;
 use super::{
-    finite, require_point_dynamic, v2, Downlink, Method, MethodError, MethodKind, RobotInit, RobotKinematics,
-    Split, Uplink,
+    finite, pos_vel, require_point_dynamic, v2, write_pos_vel, Downlink, Method, MethodError, MethodKind,
+    RobotInit, RobotKinematics, Split, Uplink,
 };
 use crate::condest;
 use crate::linalg;
@@ -511,9 +511,9 @@ impl Projection {
     /// `w = v_ind` once the choice is settled, then overwritten by η).
     fn load(&mut self, x: &[f64]) {
         for r in 0..self.n {
-            self.q[r] = Vec2::new(x[4 * r], x[4 * r + 1]);
-            self.eta[2 * r] = x[4 * r + 2];
-            self.eta[2 * r + 1] = x[4 * r + 3];
+            let (q, v) = pos_vel(x, r);
+            self.q[r] = q;
+            (self.eta[2 * r], self.eta[2 * r + 1]) = (v.x, v.y);
         }
     }
 }
@@ -540,9 +540,7 @@ impl Method for Projection {
         init: &[RobotInit],
         x: &mut [f64],
     ) -> Result<(), MethodError> {
-        for (r, i) in init.iter().enumerate() {
-            x[4 * r..4 * r + 4].copy_from_slice(&[i.position.x, i.position.y, i.velocity.x, i.velocity.y]);
-        }
+        write_pos_vel(init, x);
         let rcond = self.rcond;
         self.load(x);
         let r = self.project(p, at, false);
