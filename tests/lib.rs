@@ -1,6 +1,8 @@
 //! Helpers shared by the end-to-end tests.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
 
 use formation_core::method::MethodKind;
 use formation_core::sim::{Outcome, Simulation};
@@ -36,4 +38,216 @@ pub fn formation_bin() -> PathBuf {
     let bin = dir.join("formation");
     assert!(bin.exists(), "{} is missing: build it first (cargo build --workspace)", bin.display());
     bin
+}
+
+/// The tests of one file start whole runs and time how fast failures propagate: one at a time.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// Holds the file's lock for the rest of a test (a panicked test does not poison it).
+pub fn serial() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// Starts `formation <args>` under `taskset -c 0,1`.
+pub fn start(args: &[&str]) -> Child {
+    Command::new("taskset")
+        .arg("-c")
+        .arg("0,1")
+        .arg(formation_bin())
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("taskset and the formation binary run")
+}
+
+/// Waits for `child` at most `limit`; kills it (and fails) beyond.
+pub fn finish(mut child: Child, limit: Duration) -> (ExitStatus, String, String) {
+    let t0 = Instant::now();
+    loop {
+        if let Some(s) = child.try_wait().expect("wait") {
+            let out = child.wait_with_output().expect("output");
+            return (
+                s,
+                String::from_utf8_lossy(&out.stdout).into(),
+                String::from_utf8_lossy(&out.stderr).into(),
+            );
+        }
+        if t0.elapsed() > limit {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("process did not finish within {limit:?}");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+pub fn run_to(args: &[&str], limit: Duration) -> (ExitStatus, String, String) {
+    finish(start(args), limit)
+}
+
+pub fn csv_rows(path: &Path) -> Vec<Vec<f64>> {
+    std::fs::read_to_string(path)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().unwrap_or(f64::NAN)).collect())
+        .collect()
+}
+
+pub fn summary(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).expect("summary.json"))
+        .expect("json")
+}
+
+/// Largest position difference between two trajectories (every robot, every step), asserting
+/// they have the same steps.
+pub fn max_position_difference(a: &Path, b: &Path, robots: usize) -> f64 {
+    let (ra, rb) = (csv_rows(a), csv_rows(b));
+    assert_eq!(ra.len(), rb.len(), "{} and {} have different lengths", a.display(), b.display());
+    let mut worst = 0.0_f64;
+    for (x, y) in ra.iter().zip(&rb) {
+        assert_eq!(x[0], y[0], "times differ");
+        for r in 0..robots {
+            for c in [1 + 4 * r, 2 + 4 * r] {
+                worst = worst.max((x[c] - y[c]).abs());
+            }
+        }
+    }
+    worst
+}
+
+/// Processes whose command line mentions `needle`.
+pub fn processes_with(needle: &str) -> Vec<u32> {
+    let mut pids = Vec::new();
+    for e in std::fs::read_dir("/proc").into_iter().flatten().flatten() {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else { continue };
+        if let Ok(cmd) = std::fs::read(e.path().join("cmdline")) {
+            if String::from_utf8_lossy(&cmd).contains(needle) && pid != std::process::id() {
+                pids.push(pid);
+            }
+        }
+    }
+    pids
+}
+
+pub fn unique(tag: &str) -> String {
+    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().subsec_nanos();
+    format!("t{tag}-{}-{nanos:x}", std::process::id())
+}
+
+/// A copy of a config with `t_final` changed (so that a run lasts long enough to be killed).
+pub fn long_scenario(dir: &Path, name: &str, t_final: f64) -> PathBuf {
+    let text = std::fs::read_to_string(config(name)).unwrap();
+    let start = text.find("t_final = ").unwrap();
+    let end = start + text[start..].find('\n').unwrap();
+    let text = format!("{}t_final = {t_final}{}", &text[..start], &text[end..]);
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// PEM files of a test PKI: a CA, a certificate and key it signed (valid for the IP addresses
+/// given), and a rogue certificate and key signed by another CA.
+pub struct Certs {
+    /// The team's CA.
+    pub ca: PathBuf,
+    /// The team's certificate (every process uses it).
+    pub cert: PathBuf,
+    /// Its key.
+    pub key: PathBuf,
+    /// A certificate from another CA.
+    pub rogue_cert: PathBuf,
+    /// Its key.
+    pub rogue_key: PathBuf,
+}
+
+fn openssl(dir: &Path, args: &[&str]) {
+    let out = Command::new("openssl").args(args).current_dir(dir).output().expect("the openssl command runs");
+    assert!(out.status.success(), "openssl {args:?}: {}", String::from_utf8_lossy(&out.stderr));
+}
+
+/// Makes a [`Certs`] in `dir` with the `openssl` command (EC P-256 keys, 2 days).
+pub fn make_certs(dir: &Path, ips: &[&str]) -> Certs {
+    let san: Vec<String> = ips.iter().map(|ip| format!("IP:{ip}")).collect();
+    std::fs::write(
+        dir.join("leaf.ext"),
+        format!(
+            "subjectAltName={}\nextendedKeyUsage=serverAuth,clientAuth\nbasicConstraints=CA:FALSE\n",
+            san.join(",")
+        ),
+    )
+    .expect("write leaf.ext");
+    let ec = ["-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:prime256v1", "-nodes"];
+    for ca in ["ca", "rogue-ca"] {
+        let mut a = vec!["req", "-x509"];
+        a.extend(ec);
+        let (key, pem, subj) = (format!("{ca}.key"), format!("{ca}.pem"), format!("/CN=formation test {ca}"));
+        a.extend(["-keyout", &key, "-out", &pem, "-days", "2", "-subj", &subj]);
+        openssl(dir, &a);
+    }
+    for (leaf, ca) in [("team", "ca"), ("rogue", "rogue-ca")] {
+        let (key, csr, pem, subj) =
+            (format!("{leaf}.key"), format!("{leaf}.csr"), format!("{leaf}.pem"), format!("/CN={leaf}"));
+        let mut a = vec!["req"];
+        a.extend(ec);
+        a.extend(["-keyout", &key, "-out", &csr, "-subj", &subj]);
+        openssl(dir, &a);
+        let (ca_pem, ca_key) = (format!("{ca}.pem"), format!("{ca}.key"));
+        openssl(
+            dir,
+            &[
+                "x509",
+                "-req",
+                "-in",
+                &csr,
+                "-CA",
+                &ca_pem,
+                "-CAkey",
+                &ca_key,
+                "-CAcreateserial",
+                "-out",
+                &pem,
+                "-days",
+                "2",
+                "-extfile",
+                "leaf.ext",
+            ],
+        );
+    }
+    Certs {
+        ca: dir.join("ca.pem"),
+        cert: dir.join("team.pem"),
+        key: dir.join("team.key"),
+        rogue_cert: dir.join("rogue.pem"),
+        rogue_key: dir.join("rogue.key"),
+    }
+}
+
+/// A free TCP port on 127.0.0.1 (bound and released: free for the moment).
+pub fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0").and_then(|l| l.local_addr()).expect("a free port").port()
+}
+
+/// Asserts that a multi-process run's files equal `formation run`'s byte for byte (the
+/// trajectory) and in every metric (the summary), for the same scenario and options.
+pub fn assert_same_as_formation_run(mp: &Path, scenario: &Path, method: &str, extra: &[&str], work: &Path) {
+    let sp = work.join(format!("sp-{}-{method}", mp.file_name().and_then(|f| f.to_str()).unwrap_or("x")));
+    let mut args = vec!["run", scenario.to_str().expect("utf-8 path"), "--method", method, "-q", "--out"];
+    args.push(sp.to_str().expect("utf-8 path"));
+    args.extend(extra);
+    let (st, _, err) = run_to(&args, Duration::from_secs(300));
+    assert!(st.success(), "formation run: {err}");
+    let (a, b) = (
+        std::fs::read(mp.join("trajectory.csv")).expect("the run's trajectory.csv"),
+        std::fs::read(sp.join("trajectory.csv")).expect("formation run's trajectory.csv"),
+    );
+    assert!(
+        a == b,
+        "{}: trajectory.csv differs from formation run's ({} vs {} bytes)",
+        mp.display(),
+        a.len(),
+        b.len()
+    );
+    assert_eq!(summary(mp)["metrics"], summary(&sp)["metrics"], "{}: the same metrics", mp.display());
 }

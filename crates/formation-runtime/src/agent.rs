@@ -19,7 +19,7 @@ use crate::protocol::agent_to_agent::UpMsg;
 use crate::protocol::agent_to_coordinator::{AgentReport, Hello, RecMsg, Status, RECORD_STATE_MAX};
 use crate::protocol::coordinator_to_agent::{Control, RECORD_WINDOW};
 use crate::protocol::wire::{Codec, Sequence};
-use crate::protocol::{check_stage, StageKey, PROTOCOL_VERSION};
+use crate::protocol::{check_stage, log_ignored, StageKey, PROTOCOL_VERSION};
 use crate::transport::{AgentLink, AgentPlan, Transport};
 use crate::wait::{WaitError, Waiter};
 use crate::{neighbours, RunSpec, EXIT_NUMERICAL, EXIT_OK, EXIT_PEER, EXIT_REFUSED, EXIT_TERMINATED};
@@ -307,7 +307,7 @@ impl<'a> Agent<'a> {
             let (h, c) = match self.codec.open_control(&self.inbox) {
                 Ok(v) => v,
                 Err(e) => {
-                    warn!("ignored a control frame: {e}");
+                    log_ignored("ctl", &self.inbox, &e);
                     self.report.skipped += 1;
                     continue;
                 }
@@ -519,12 +519,20 @@ impl<'a> Agent<'a> {
             let robot = me as u32;
             let admitted = self.coordinator.instance;
             let skipped = &mut self.report.skipped;
-            let got = self.waiter.until(link, deadline, &coordinator, |link| {
+            let got = self.waiter.until(link, deadline, &coordinator, |link| loop {
                 if !link.recv_down(inbox).map_err(|e| PeerFault::Transport(e.to_string()))? {
                     return Ok(None);
                 }
                 let fault = |what: String| PeerFault::Protocol { role: Role::Coordinator, what };
-                let (h, m) = codec.open_down(inbox).map_err(|e| fault(format!("a downlink that {e}")))?;
+                let (h, m) = match codec.open_down(inbox) {
+                    Ok(v) => v,
+                    Err(e) if !e.verified() => {
+                        log_ignored(&format!("down/{robot}"), inbox, &e);
+                        *skipped += 1;
+                        continue;
+                    }
+                    Err(e) => return Err(fault(format!("a downlink that {e}"))),
+                };
                 if h.sender != crate::ids::COORDINATOR_ID || m.robot != robot {
                     return Err(fault(format!(
                         "a downlink for robot {} from sender {} on robot {robot}'s channel",
@@ -537,14 +545,14 @@ impl<'a> Agent<'a> {
                         "ignored a downlink of another coordinator"
                     );
                     *skipped += 1;
-                    return Ok(None);
+                    continue;
                 }
                 accept_seq(seq_down, h.instance, h.seq).map_err(|want| {
                     fault(format!("downlink {} where {want} was next (lost or replayed)", h.seq))
                 })?;
                 check_stage(StageKey { step: m.step, stage: m.stage, t: want.t }, want, false)
                     .map_err(|e| fault(format!("a downlink that {e}")))?;
-                Ok(Some(m))
+                return Ok(Some(m));
             });
             let m = got.map_err(|e| Stop::from_wait(e, &coordinator, self.spec.timeout))?;
             down = Downlink { a: m.a, b: m.b };
@@ -569,37 +577,46 @@ impl<'a> Agent<'a> {
             awaited.push(*coordinator);
             let r = waiter.until(link, deadline, &awaited, |link| {
                 for (i, &j) in neighbours.iter().enumerate() {
-                    if have[i] {
-                        continue;
+                    // Until this neighbour's uplink is in, or nothing more is waiting from it (a
+                    // frame dropped here may hide the neighbour's own behind it).
+                    while !have[i] {
+                        if !link.recv_up(i, inbox).map_err(|e| PeerFault::Transport(e.to_string()))? {
+                            break;
+                        }
+                        let fault = |what: String| PeerFault::Protocol { role: Role::Agent(j), what };
+                        let (h, m) = match codec.open_up(inbox) {
+                            Ok(v) => v,
+                            Err(e) if !e.verified() => {
+                                log_ignored(&format!("up/{j}"), inbox, &e);
+                                report.skipped += 1;
+                                continue;
+                            }
+                            Err(e) => return Err(fault(format!("an uplink that {e}"))),
+                        };
+                        if h.sender != j {
+                            return Err(fault(format!(
+                                "an uplink of sender {} on robot {j}'s channel",
+                                h.sender
+                            )));
+                        }
+                        if neighbour_peers[i].instance.is_some_and(|inst| inst != h.instance) {
+                            warn!(
+                                robot = j,
+                                instance = format!("{:016x}", h.instance),
+                                "ignored an uplink of a process that was not admitted"
+                            );
+                            report.skipped += 1;
+                            continue;
+                        }
+                        accept_seq(&mut seq_up[i], h.instance, h.seq).map_err(|want| {
+                            fault(format!("uplink {} where {want} was next (lost or replayed)", h.seq))
+                        })?;
+                        check_stage(StageKey { step: m.step, stage: m.stage, t: m.t }, want, true)
+                            .map_err(|e| fault(format!("robot {j} {e}")))?;
+                        up[j as usize] = Uplink { q: m.q, a: m.a, b: m.b };
+                        have[i] = true;
+                        report.received += 1;
                     }
-                    if !link.recv_up(i, inbox).map_err(|e| PeerFault::Transport(e.to_string()))? {
-                        continue;
-                    }
-                    let fault = |what: String| PeerFault::Protocol { role: Role::Agent(j), what };
-                    let (h, m) = codec.open_up(inbox).map_err(|e| fault(format!("an uplink that {e}")))?;
-                    if h.sender != j {
-                        return Err(fault(format!(
-                            "an uplink of sender {} on robot {j}'s channel",
-                            h.sender
-                        )));
-                    }
-                    if neighbour_peers[i].instance.is_some_and(|inst| inst != h.instance) {
-                        warn!(
-                            robot = j,
-                            instance = format!("{:016x}", h.instance),
-                            "ignored an uplink of a process that was not admitted"
-                        );
-                        report.skipped += 1;
-                        continue;
-                    }
-                    accept_seq(&mut seq_up[i], h.instance, h.seq).map_err(|want| {
-                        fault(format!("uplink {} where {want} was next (lost or replayed)", h.seq))
-                    })?;
-                    check_stage(StageKey { step: m.step, stage: m.stage, t: m.t }, want, true)
-                        .map_err(|e| fault(format!("robot {j} {e}")))?;
-                    up[j as usize] = Uplink { q: m.q, a: m.a, b: m.b };
-                    have[i] = true;
-                    report.received += 1;
                 }
                 Ok(have.iter().all(|&h| h).then_some(()))
             });

@@ -26,7 +26,7 @@ use crate::output::{
 use crate::protocol::agent_to_coordinator::{AgentReport, Hello, RecMsg, Status, RECORD_STATE_MAX};
 use crate::protocol::coordinator_to_agent::{Admitted, Control, DownMsg, ACK_EVERY};
 use crate::protocol::wire::{Codec, Sequence};
-use crate::protocol::{check_stage, StageKey, PROTOCOL_VERSION};
+use crate::protocol::{check_stage, log_ignored, StageKey, PROTOCOL_VERSION};
 use crate::transport::{CoordinatorLink, CoordinatorPlan, Evidence, Transport};
 use crate::wait::{WaitError, Waiter};
 use crate::{neighbours, RunSpec, EXIT_NUMERICAL, EXIT_OK, EXIT_PEER, EXIT_REFUSED, EXIT_TERMINATED};
@@ -425,7 +425,7 @@ impl<'s, 'b> Coordinator<'s, 'b> {
                 let (h, st) = match self.codec.open_status(&self.inbox) {
                     Ok(v) => v,
                     Err(e) => {
-                        warn!("ignored a status frame: {e}");
+                        log_ignored("status", &self.inbox, &e);
                         continue;
                     }
                 };
@@ -518,7 +518,7 @@ impl<'s, 'b> Coordinator<'s, 'b> {
             let (h, st) = match self.codec.open_status(&self.inbox) {
                 Ok(v) => v,
                 Err(e) => {
-                    warn!("ignored a status frame: {e}");
+                    log_ignored("status", &self.inbox, &e);
                     continue;
                 }
             };
@@ -663,7 +663,7 @@ impl<'s, 'b> Coordinator<'s, 'b> {
             let (h, m) = match self.codec.open_record(&self.inbox) {
                 Ok(v) => v,
                 Err(e) => {
-                    warn!("ignored a record frame: {e}");
+                    log_ignored("rec", &self.inbox, &e);
                     continue;
                 }
             };
@@ -717,36 +717,44 @@ impl<'s, 'b> Coordinator<'s, 'b> {
         let peers: Vec<Peer> = members.clone();
         let r = waiter.until(link, deadline, &peers, |link| {
             for j in 0..n {
-                if have[j] {
-                    continue;
+                // Until robot j's uplink is in or nothing more is waiting from it.
+                while !have[j] {
+                    let got = link.recv_up(j as u32, inbox).map_err(|e| End::Peer {
+                        robot: None,
+                        step: Some(step),
+                        message: format!("the coordinator's transport failed: {e}"),
+                    })?;
+                    if !got {
+                        break;
+                    }
+                    let bad = |what: String| End::Peer {
+                        robot: Some(j),
+                        step: Some(step),
+                        message: PeerFault::Protocol { role: Role::Agent(j as u32), what }.describe(names),
+                    };
+                    let (h, m) = match codec.open_up(inbox) {
+                        Ok(v) => v,
+                        Err(e) if !e.verified() => {
+                            log_ignored(&format!("up/{j}"), inbox, &e);
+                            continue;
+                        }
+                        Err(e) => return Err(bad(format!("an uplink that {e}"))),
+                    };
+                    if h.sender as usize != j {
+                        return Err(bad(format!("an uplink of sender {} on robot {j}'s channel", h.sender)));
+                    }
+                    if members[j].instance.is_some_and(|i| i != h.instance) {
+                        warn!(robot = j, "ignored an uplink of a process that was not admitted");
+                        continue;
+                    }
+                    accept_seq(&mut seq_up[j], h.instance, h.seq).map_err(|w| {
+                        bad(format!("uplink {} where {w} was next (lost or replayed)", h.seq))
+                    })?;
+                    check_stage(StageKey { step: m.step, stage: m.stage, t: m.t }, want, true)
+                        .map_err(|e| bad(format!("robot {j} {e}")))?;
+                    up[j] = Uplink { q: m.q, a: m.a, b: m.b };
+                    have[j] = true;
                 }
-                let got = link.recv_up(j as u32, inbox).map_err(|e| End::Peer {
-                    robot: None,
-                    step: Some(step),
-                    message: format!("the coordinator's transport failed: {e}"),
-                })?;
-                if !got {
-                    continue;
-                }
-                let bad = |what: String| End::Peer {
-                    robot: Some(j),
-                    step: Some(step),
-                    message: PeerFault::Protocol { role: Role::Agent(j as u32), what }.describe(names),
-                };
-                let (h, m) = codec.open_up(inbox).map_err(|e| bad(format!("an uplink that {e}")))?;
-                if h.sender as usize != j {
-                    return Err(bad(format!("an uplink of sender {} on robot {j}'s channel", h.sender)));
-                }
-                if members[j].instance.is_some_and(|i| i != h.instance) {
-                    warn!(robot = j, "ignored an uplink of a process that was not admitted");
-                    continue;
-                }
-                accept_seq(&mut seq_up[j], h.instance, h.seq)
-                    .map_err(|w| bad(format!("uplink {} where {w} was next (lost or replayed)", h.seq)))?;
-                check_stage(StageKey { step: m.step, stage: m.stage, t: m.t }, want, true)
-                    .map_err(|e| bad(format!("robot {j} {e}")))?;
-                up[j] = Uplink { q: m.q, a: m.a, b: m.b };
-                have[j] = true;
             }
             Ok(have.iter().all(|&h| h).then_some(()))
         });

@@ -47,6 +47,30 @@ pub struct LaunchOptions {
     pub quiet: bool,
     /// The `formation` executable to start (default: this one).
     pub exe: Option<PathBuf>,
+    /// Where each process runs and what it is told beyond the common options (default: all
+    /// here, nothing more).
+    pub placement: Placement,
+}
+
+/// Where the processes of a run run (`formation launch --hosts`), and the arguments a
+/// transport adds per role (its endpoints and keys).
+///
+/// A process with a prefix is started as `<prefix…> <exe> <role> …` (e.g. `ssh robot3` or
+/// `ip netns exec robot3`): it logs to its standard error (`--log-stderr`), which the launcher
+/// appends to its log file in the local run folder, so every log is here whatever the host.
+/// The scenario path, `--out` and the executable are passed as they are: on another host they
+/// must name the same files there (the coordinator writes trajectory.csv and summary.json into
+/// `--out` on its own host).
+#[derive(Debug, Clone, Default)]
+pub struct Placement {
+    /// Extra arguments of the coordinator.
+    pub coordinator_args: Vec<String>,
+    /// Extra arguments of every agent.
+    pub agent_args: Vec<String>,
+    /// The command prefix that reaches the coordinator's host (empty: this host).
+    pub coordinator_prefix: Vec<String>,
+    /// Per robot, the prefix that reaches its host (missing or empty: this host).
+    pub agent_prefixes: Vec<Vec<String>>,
 }
 
 /// What a launch produced.
@@ -75,8 +99,9 @@ fn describe(s: &ExitStatus) -> String {
 }
 
 /// Starts one child in process group `pgid` (0: a new group led by the child), with the secret
-/// on its standard input and its standard error into `log`.
+/// on its standard input and its standard error into `log`; behind `prefix` when not empty.
 fn spawn(
+    prefix: &[String],
     exe: &Path,
     label: &str,
     args: &[String],
@@ -89,8 +114,19 @@ fn spawn(
         .append(true)
         .open(log)
         .with_context(|| format!("cannot open {}", log.display()))?;
-    let mut cmd = Command::new(exe);
-    cmd.args(args).stdin(Stdio::piped()).stdout(Stdio::null()).stderr(stderr);
+    let mut cmd = match prefix.split_first() {
+        Some((first, rest)) => {
+            let mut c = Command::new(first);
+            c.args(rest).arg(exe).args(args).arg("--log-stderr");
+            c
+        }
+        None => {
+            let mut c = Command::new(exe);
+            c.args(args);
+            c
+        }
+    };
+    cmd.stdin(Stdio::piped()).stdout(Stdio::null()).stderr(stderr);
     // SAFETY: setpgid, prctl, getppid and _exit are async-signal-safe; nothing is allocated.
     unsafe {
         cmd.pre_exec(move || {
@@ -191,15 +227,19 @@ pub fn launch<T: Transport>(
     let mut procs: Vec<Proc> = Vec::new();
     let mut pgid: i32 = 0;
     let started = (|| -> Result<()> {
+        let pl = &opts.placement;
         let mut args = vec!["coordinator".to_string()];
         args.extend(common.clone());
+        args.extend(pl.coordinator_args.iter().cloned());
         args.extend(["--out".into(), out.display().to_string(), scenario.clone()]);
-        let child = spawn(&exe, "coordinator", &args, &out.join("coordinator.log"), 0, &secret)?;
+        let log = out.join("coordinator.log");
+        let child = spawn(&pl.coordinator_prefix, &exe, "coordinator", &args, &log, 0, &secret)?;
         pgid = child.id() as i32;
         procs.push(Proc { label: "coordinator".into(), child, status: None });
         for k in 0..n {
             let mut args = vec!["agent".to_string()];
             args.extend(common.clone());
+            args.extend(pl.agent_args.iter().cloned());
             args.extend([
                 "--robot".into(),
                 k.to_string(),
@@ -209,7 +249,8 @@ pub fn launch<T: Transport>(
             ]);
             let label = format!("agent {k} ({})", sc.names[k]);
             let log = out.join(format!("agent-{k}.log"));
-            let child = spawn(&exe, &label, &args, &log, pgid, &secret)?;
+            let prefix = pl.agent_prefixes.get(k).map_or(&[][..], Vec::as_slice);
+            let child = spawn(prefix, &exe, &label, &args, &log, pgid, &secret)?;
             procs.push(Proc { label, child, status: None });
         }
         Ok(())

@@ -11,6 +11,7 @@ use formation_ipc::Iceoryx2;
 use formation_runtime::{agent, coordinator, launch, logging, RunId, RunSecret, RunSpec, Termination};
 use formation_runtime::{EXIT_ERROR, EXIT_NUMERICAL, EXIT_REFUSED};
 use formation_scenario::{Form, Overrides, Scenario, ScenarioError};
+use formation_zenoh::Zenoh;
 
 /// Plan the motion of a team of robots keeping a rigid formation through a field of obstacles.
 ///
@@ -20,8 +21,9 @@ use formation_scenario::{Form, Overrides, Scenario, ScenarioError};
 /// springs (`penalty`), III constraint-manifold projection (`projection`).
 ///
 /// Every robot can run as its own process (`launch`): agents exchange their state over iceoryx2
-/// shared memory, a coordinator does Method I's λ solve and Method III's projection, and the
-/// result equals the single-process `run` bit for bit.
+/// shared memory on one host, or over Zenoh across hosts (`--transport zenoh`), a coordinator
+/// does Method I's λ solve and Method III's projection, and the result equals the
+/// single-process `run` bit for bit.
 ///
 /// Exit status: 0 success, 1 error (I/O, bad options), 2 invalid scenario or refused handshake,
 /// 3 the run stopped on a numerical failure (its outputs up to the failure are written),
@@ -35,6 +37,9 @@ struct Cli {
 
 const EXAMPLES: &str = "Examples:
   formation launch configs/ch7-case2.toml                    # one process per robot
+  formation launch configs/ch7-case2.toml --transport zenoh --plain-tcp   # over Zenoh, loopback
+  formation launch configs/ch7-case2.toml --transport zenoh --hosts hosts.toml \
+      --tls-ca ca.pem --tls-cert team.pem --tls-key team.key  # across hosts (see README)
   formation run configs/ch7-case1.toml
   formation run configs/ch7-case2.toml --method projection --out /tmp/c2
   formation run configs/ch7-case1.toml --method penalty --integrator rk4 --dt 0.0005
@@ -85,6 +90,12 @@ enum Command {
     /// Outputs and logs go to --out, or runs/<run id>/: trajectory.csv and summary.json as for
     /// `formation run` (plus per-agent message counts and wait times), coordinator.log and
     /// agent-<k>.log (filtered by RUST_LOG, default info).
+    ///
+    /// Over Zenoh (`--transport zenoh`) the coordinator is the router and listens on --listen
+    /// (default: a free port on 127.0.0.1), every agent connects to it; with --hosts FILE each
+    /// process is started on its own host through the command prefix the file gives (`ssh
+    /// robot3`, `ip netns exec robot3`), and its log still comes back to the local run folder.
+    /// Plain TCP needs --plain-tcp; otherwise give --tls-ca/--tls-cert/--tls-key (mutual TLS).
     Launch {
         /// Scenario file.
         scenario: PathBuf,
@@ -107,6 +118,11 @@ enum Command {
         /// Also write the run as an MCAP recording when it ends (see `formation export`).
         #[arg(long, value_name = "FILE")]
         mcap: Option<PathBuf>,
+        /// Where each process runs (TOML: the coordinator's address and, per role, the command
+        /// prefix that reaches its host; see `formation_runtime::launch::Placement`). Needs
+        /// --transport zenoh.
+        #[arg(long, value_name = "FILE")]
+        hosts: Option<PathBuf>,
     },
     /// One robot of a multi-process run (started by `launch` or scripts/launch.sh).
     Agent {
@@ -124,6 +140,9 @@ enum Command {
         /// Folder of agent-<k>.log (default runs/<run id>/).
         #[arg(long = "log-dir")]
         log_dir: Option<PathBuf>,
+        /// Log to standard error instead of a file (how `launch --hosts` keeps remote logs).
+        #[arg(long)]
+        log_stderr: bool,
         #[command(flatten)]
         time: TimeArgs,
         #[command(flatten)]
@@ -144,6 +163,9 @@ enum Command {
         /// Output folder (trajectory.csv, summary.json, coordinator.log; default runs/<run id>/).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Log to standard error instead of a file (how `launch --hosts` keeps remote logs).
+        #[arg(long)]
+        log_stderr: bool,
         #[command(flatten)]
         time: TimeArgs,
         #[command(flatten)]
@@ -327,6 +349,8 @@ impl TimeArgs {
 enum TransportArg {
     /// iceoryx2 shared memory: every process on this host (the default).
     Iceoryx2,
+    /// Zenoh over TLS (or TCP): processes on any hosts; the coordinator is the router.
+    Zenoh,
 }
 
 /// Options of every process of a multi-process run.
@@ -344,6 +368,117 @@ struct RuntimeArgs {
     /// enough for a loaded machine to deschedule a process for seconds; at most one day.
     #[arg(long, default_value = "10", value_parser = parse_timeout)]
     timeout: std::time::Duration,
+    #[command(flatten)]
+    zenoh: ZenohArgs,
+}
+
+/// The network of a Zenoh run (ignored by iceoryx2).
+#[derive(clap::Args, Debug, Clone, Default)]
+#[command(next_help_heading = "Zenoh (--transport zenoh)")]
+struct ZenohArgs {
+    /// Endpoint to listen on, `tls/ADDR:PORT` (`tcp/…` with --plain-tcp); the coordinator's is
+    /// where agents connect. Repeatable.
+    #[arg(long, value_name = "ENDPOINT")]
+    listen: Vec<String>,
+    /// Endpoint to connect to (an agent: the coordinator's). Repeatable.
+    #[arg(long, value_name = "ENDPOINT")]
+    connect: Vec<String>,
+    /// A Zenoh JSON5 configuration applied over formation's defaults (router coordinator, no
+    /// scouting, 1 s lease); the flags above win over it.
+    #[arg(long, value_name = "FILE")]
+    zenoh_config: Option<PathBuf>,
+    /// The certificate authority (PEM) every process's certificate is checked against.
+    #[arg(long, value_name = "FILE", requires_all = ["tls_cert", "tls_key"])]
+    tls_ca: Option<PathBuf>,
+    /// This process's certificate (PEM), signed by --tls-ca.
+    #[arg(long, value_name = "FILE", requires_all = ["tls_ca", "tls_key"])]
+    tls_cert: Option<PathBuf>,
+    /// Its private key (PEM).
+    #[arg(long, value_name = "FILE", requires_all = ["tls_ca", "tls_cert"])]
+    tls_key: Option<PathBuf>,
+    /// Accept unencrypted `tcp/` endpoints (anyone who reaches the port can read the run and
+    /// join the Zenoh network; frames stay authenticated by the run's secret).
+    #[arg(long)]
+    plain_tcp: bool,
+}
+
+impl ZenohArgs {
+    /// The options of one process.
+    fn options(&self) -> formation_zenoh::ZenohOptions {
+        formation_zenoh::ZenohOptions {
+            config_file: self.zenoh_config.clone(),
+            listen: self.listen.clone(),
+            connect: self.connect.clone(),
+            tls: match (&self.tls_ca, &self.tls_cert, &self.tls_key) {
+                (Some(ca), Some(cert), Some(key)) => {
+                    Some(formation_zenoh::TlsFiles { ca: ca.clone(), cert: cert.clone(), key: key.clone() })
+                }
+                _ => None,
+            },
+            plain_tcp: self.plain_tcp,
+        }
+    }
+
+    /// The arguments every role of a launched run gets (files made absolute, so that a process
+    /// started elsewhere on a shared file system finds them).
+    fn shared_args(&self) -> Vec<String> {
+        let abs = |p: &PathBuf| std::path::absolute(p).unwrap_or_else(|_| p.clone()).display().to_string();
+        let mut v = Vec::new();
+        for (flag, f) in [
+            ("--zenoh-config", &self.zenoh_config),
+            ("--tls-ca", &self.tls_ca),
+            ("--tls-cert", &self.tls_cert),
+            ("--tls-key", &self.tls_key),
+        ] {
+            if let Some(p) = f {
+                v.extend([flag.to_string(), abs(p)]);
+            }
+        }
+        if self.plain_tcp {
+            v.push("--plain-tcp".into());
+        }
+        v
+    }
+
+    /// Where a launched coordinator listens and its agents connect, and how each role is
+    /// started; the transport the launcher checks the configuration with.
+    fn placement(
+        &self,
+        hosts: Option<&formation::hosts::Hosts>,
+    ) -> anyhow::Result<(formation_runtime::launch::Placement, formation_zenoh::Zenoh)> {
+        let protocol = if self.tls_ca.is_some() { "tls" } else { "tcp" };
+        let (listen, connect) = match hosts {
+            Some(h) => {
+                let e = h.endpoint(protocol);
+                (vec![e.clone()], vec![e])
+            }
+            None if !self.listen.is_empty() => {
+                let connect =
+                    if self.connect.is_empty() { self.listen.clone() } else { self.connect.clone() };
+                (self.listen.clone(), connect)
+            }
+            None => {
+                let port = std::net::TcpListener::bind("127.0.0.1:0")?.local_addr()?.port();
+                let e = format!("{protocol}/127.0.0.1:{port}");
+                (vec![e.clone()], vec![e])
+            }
+        };
+        let mut pl = formation_runtime::launch::Placement::default();
+        pl.coordinator_args = self.shared_args();
+        pl.agent_args = self.shared_args();
+        for e in &listen {
+            pl.coordinator_args.extend(["--listen".into(), e.clone()]);
+        }
+        for e in &connect {
+            pl.agent_args.extend(["--connect".into(), e.clone()]);
+        }
+        if let Some(h) = hosts {
+            pl.coordinator_prefix = h.coordinator.prefix_words();
+            pl.agent_prefixes = h.agents.iter().map(formation::hosts::Host::prefix_words).collect();
+        }
+        let options = formation_zenoh::ZenohOptions { listen, ..self.options() };
+        Ok((pl, formation_zenoh::Zenoh::new(options)))
+    }
 }
 
 /// `--timeout`: a positive, finite number of seconds, at most a day.
@@ -473,21 +608,25 @@ impl From<IntegratorArg> for Integrator {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match &cli.command {
-        Command::Agent { scenario, run, robot, method, log_dir, time, rt, secret } => {
-            return role(run, log_dir.as_deref(), &format!("agent-{robot}.log"), |run, dir, termination| {
+        Command::Agent { scenario, run, robot, method, log_dir, log_stderr, time, rt, secret } => {
+            let log = (!log_stderr).then(|| format!("agent-{robot}.log"));
+            return role(run, log_dir.as_deref(), log.as_deref(), |run, dir, termination| {
                 let secret = secret.obtain(run, dir, false)?;
                 let spec = rt.spec(run, scenario.clone(), *method, time, secret, termination);
                 match rt.transport {
                     TransportArg::Iceoryx2 => agent::run(&Iceoryx2, &spec, *robot),
+                    TransportArg::Zenoh => agent::run(&Zenoh::new(rt.zenoh.options()), &spec, *robot),
                 }
             });
         }
-        Command::Coordinator { scenario, run, method, out, time, rt, secret } => {
-            return role(run, out.as_deref(), "coordinator.log", |run, dir, termination| {
+        Command::Coordinator { scenario, run, method, out, log_stderr, time, rt, secret } => {
+            let log = (!log_stderr).then_some("coordinator.log");
+            return role(run, out.as_deref(), log, |run, dir, termination| {
                 let secret = secret.obtain(run, dir, true)?;
                 let spec = rt.spec(run, scenario.clone(), *method, time, secret, termination);
                 match rt.transport {
                     TransportArg::Iceoryx2 => coordinator::run(&Iceoryx2, &spec, dir),
+                    TransportArg::Zenoh => coordinator::run(&Zenoh::new(rt.zenoh.options()), &spec, dir),
                 }
             });
         }
@@ -529,7 +668,7 @@ fn main() -> ExitCode {
                 Err(e) => report(e),
             }
         }
-        Command::Launch { scenario, method, out, time, rt, run, quiet, mcap } => {
+        Command::Launch { scenario, method, out, time, rt, run, quiet, mcap, hosts } => {
             // The processes load the scenario themselves; its warnings are shown here once.
             if let Some(w) =
                 Scenario::load_with(&scenario, &time.overrides()).ok().and_then(|sc| sc.warning_text())
@@ -544,7 +683,25 @@ fn main() -> ExitCode {
                 Ok(t) => t,
                 Err(e) => return report(anyhow::anyhow!("cannot install the signal handler: {e}")),
             };
-            let opts = launch::LaunchOptions {
+            let hosts = match &hosts {
+                None => None,
+                Some(_) if rt.transport != TransportArg::Zenoh => {
+                    return report(anyhow::anyhow!(
+                        "--hosts places processes on other hosts, which only --transport zenoh reaches"
+                    ))
+                }
+                Some(file) => {
+                    let robots = match Scenario::load_with(&scenario, &time.overrides()) {
+                        Ok(sc) => sc.problem.n(),
+                        Err(e) => return report(e.into()),
+                    };
+                    match formation::hosts::Hosts::load(file, robots) {
+                        Ok(h) => Some(h),
+                        Err(e) => return report(e.into()),
+                    }
+                }
+            };
+            let mut opts = launch::LaunchOptions {
                 scenario,
                 overrides: time.overrides(),
                 method: method.map(Into::into),
@@ -553,10 +710,18 @@ fn main() -> ExitCode {
                 wait: rt.wait,
                 timeout: rt.timeout,
                 quiet,
-                exe: None,
+                exe: hosts.as_ref().and_then(|h| h.exe.clone()),
+                placement: launch::Placement::default(),
             };
             let launched = match rt.transport {
                 TransportArg::Iceoryx2 => launch::launch(&Iceoryx2, &opts, &termination),
+                TransportArg::Zenoh => match rt.zenoh.placement(hosts.as_ref()) {
+                    Ok((placement, zenoh)) => {
+                        opts.placement = placement;
+                        launch::launch(&zenoh, &opts, &termination)
+                    }
+                    Err(e) => Err(e),
+                },
             };
             match launched {
                 Ok(l) => {
@@ -756,12 +921,12 @@ fn report(e: anyhow::Error) -> ExitCode {
 }
 
 /// Runs an agent or coordinator of run `run`: its log goes to `<dir>/<log>` (dir: the given
-/// folder or runs/<run id>/); errors before the log exists go to stderr (which the launcher
-/// appends to the same file).
+/// folder or runs/<run id>/), or to stderr without `log`; errors before the log exists go to
+/// stderr (which the launcher appends to the same file).
 fn role(
     run: &str,
     dir: Option<&std::path::Path>,
-    log: &str,
+    log: Option<&str>,
     f: impl FnOnce(&RunId, &std::path::Path, Termination) -> anyhow::Result<u8>,
 ) -> ExitCode {
     let run = match RunId::new(run) {
@@ -775,7 +940,10 @@ fn role(
         Err(e) => return report(anyhow::anyhow!("cannot install the signal handler: {e}")),
     };
     let r = formation_runtime::output::create_run_dir(&dir)
-        .and_then(|()| logging::to_file(&dir.join(log)))
+        .and_then(|()| match log {
+            Some(log) => logging::to_file(&dir.join(log)),
+            None => logging::to_stderr(),
+        })
         .and_then(|()| f(&run, &dir, termination));
     match r {
         Ok(code) => ExitCode::from(code),

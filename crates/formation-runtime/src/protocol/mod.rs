@@ -20,6 +20,18 @@ pub mod control;
 pub mod coordinator_to_agent;
 pub mod wire;
 
+/// Logs a frame that no member of the run vouches for ([`wire::WireError::verified`] is false)
+/// before the receiver drops it, naming the sender the frame claims.
+pub(crate) fn log_ignored(channel: &str, frame: &[u8], e: &wire::WireError) {
+    let claimed = match wire::claimed_sender(frame) {
+        Some(crate::ids::COORDINATOR_ID) => "the coordinator".to_string(),
+        Some(crate::ids::TOOL_ID) => "a tool".to_string(),
+        Some(k) => format!("robot {k}"),
+        None => "nobody (too short to say)".to_string(),
+    };
+    tracing::warn!(channel, "ignored a frame on {channel} claiming to come from {claimed}: {e}");
+}
+
 /// Version of the protocol; the handshake refuses agents with another one. 3: framed wire
 /// format with MACs and sequence numbers, membership by instance, flow-controlled records.
 pub const PROTOCOL_VERSION: u32 = 3;

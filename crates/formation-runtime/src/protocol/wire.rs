@@ -175,6 +175,21 @@ pub enum WireError {
     },
 }
 
+impl WireError {
+    /// Whether the frame's MAC verified before this error was found: a member of the run sent
+    /// it malformed (a protocol error of that member). Otherwise no member vouches for the
+    /// frame — forged, corrupted, of another run or another program — and a receiver ignores
+    /// it, so that nobody without the run's secret can disturb the run.
+    pub fn verified(&self) -> bool {
+        matches!(self, WireError::Unexpected { .. } | WireError::Body { .. })
+    }
+}
+
+/// The sender a frame claims (bytes 4 … 8), unchecked: for naming what was ignored.
+pub fn claimed_sender(frame: &[u8]) -> Option<u32> {
+    (frame.len() >= 8).then(|| le_u32(frame, 4))
+}
+
 /// Encodes and checks the frames of one run for one sender: holds the run's tag and secret and
 /// the sender's identity. Encoding writes into a caller-owned buffer (no allocation once it has
 /// grown to [`MAX_FRAME`]).

@@ -1,0 +1,267 @@
+//! A team across network namespaces (scripts/netns-team.sh: one namespace per robot and one for
+//! the coordinator on a bridge, private /dev/shm and /tmp each) over `--transport zenoh
+//! --hosts`: ch7 case 2 under every method equals `formation run` byte for byte; a killed agent,
+//! a killed coordinator and a host cut off (its veth down) each end the run cleanly within 2 s,
+//! named in summary.json, with the trajectory kept and nothing left running or behind.
+//!
+//! Needs root (CI runs as root); where namespaces cannot be made every test says so and passes.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use formation_tests::{
+    assert_same_as_formation_run, config, csv_rows, finish, formation_bin, long_scenario, make_certs,
+    processes_with, repo, serial, summary, unique,
+};
+
+/// Whether this machine lets us make network namespaces; says why not when it does not.
+fn namespaces() -> bool {
+    let probe = format!("fzprobe{}", std::process::id() % 100_000);
+    let ok = unsafe { libc::geteuid() } == 0
+        && Command::new("ip")
+            .args(["netns", "add", &probe])
+            .stderr(Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success());
+    if ok {
+        let _ = Command::new("ip").args(["netns", "del", &probe]).status();
+    } else {
+        eprintln!(
+            "SKIPPED: network namespaces cannot be made here (needs root and `ip netns`); CI runs as root"
+        );
+    }
+    ok
+}
+
+/// A work folder outside /tmp (every namespace has its own /tmp).
+fn work() -> tempfile::TempDir {
+    tempfile::tempdir_in(env!("CARGO_TARGET_TMPDIR")).expect("a folder under target/")
+}
+
+/// Starts scripts/netns-team.sh with `robots` robot namespaces running `launch` (bash, with
+/// $FORMATION_HOSTS set) and returns it.
+fn team(prefix: &str, robots: usize, launch: &str) -> Child {
+    Command::new("taskset")
+        .args(["-c", "0,1", "bash"])
+        .arg(repo().join("scripts/netns-team.sh"))
+        .args(["--prefix", prefix, &robots.to_string(), "--", "bash", "-c", launch])
+        .env("FORMATION", formation_bin())
+        .current_dir(repo())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("bash runs scripts/netns-team.sh")
+}
+
+/// The team's description (names of namespaces), once the script has written it.
+fn team_env(prefix: &str, limit: Duration) -> HashMap<String, String> {
+    let path = PathBuf::from(format!("/run/formation-netns/{prefix}/team.env"));
+    let t0 = Instant::now();
+    loop {
+        if let Ok(text) = std::fs::read_to_string(&path) {
+            if text.contains("COORD_NS") {
+                return text
+                    .lines()
+                    .filter_map(|l| l.split_once('='))
+                    .map(|(k, v)| (k.to_string(), v.trim_matches('"').to_string()))
+                    .collect();
+            }
+        }
+        assert!(t0.elapsed() < limit, "{} did not appear", path.display());
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn namespaces_left(prefix: &str) -> Vec<String> {
+    let out = Command::new("ip").args(["netns", "list"]).output().expect("ip netns list");
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .filter(|l| l.starts_with(&format!("{prefix}-")))
+        .map(str::to_owned)
+        .collect()
+}
+
+fn launch_line(scenario: &Path, method: &str, out: &Path, run: &str, extra: &str) -> String {
+    format!(
+        "exec \"$FORMATION\" launch {} --method {method} --transport zenoh --hosts \"$FORMATION_HOSTS\" --out {} --run {run} -q {extra}",
+        scenario.display(),
+        out.display()
+    )
+}
+
+#[test]
+fn ch7_case2_across_namespaces_equals_formation_run_under_every_method() {
+    if !namespaces() {
+        return;
+    }
+    let _s = serial();
+    let work = work();
+    let certs = make_certs(work.path(), &["169.254.100.1"]);
+    let tls = format!(
+        "--tls-ca {} --tls-cert {} --tls-key {}",
+        certs.ca.display(),
+        certs.cert.display(),
+        certs.key.display()
+    );
+    let s = config("ch7-case2.toml");
+    for method in ["lagrange", "penalty", "projection"] {
+        let prefix = format!("fe{}{}", &method[..1], std::process::id() % 10_000);
+        let out = work.path().join(format!("ns-{method}"));
+        let run = unique(&format!("ns{}", &method[..1]));
+        let t0 = Instant::now();
+        let (st, o, e) =
+            finish(team(&prefix, 3, &launch_line(&s, method, &out, &run, &tls)), Duration::from_secs(900));
+        assert!(st.success(), "{method}: {st}\n{o}\n{e}");
+        println!("ch7 case 2 {method} across namespaces over TLS: {:.1} s", t0.elapsed().as_secs_f64());
+        assert_same_as_formation_run(&out, &s, method, &[], work.path());
+        let log = std::fs::read_to_string(out.join("agent-1.log")).unwrap();
+        assert!(
+            log.contains("agent starting") && log.contains("transport=\"zenoh\""),
+            "the agent's log came back: {log}"
+        );
+        assert!(processes_with(&run).is_empty(), "processes of {run} outlive the team");
+        assert!(namespaces_left(&prefix).is_empty(), "namespaces left: {:?}", namespaces_left(&prefix));
+    }
+}
+
+/// The faults the runtime must survive across hosts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Fault {
+    KillAgent,
+    KillCoordinator,
+    CutOffAgent,
+}
+
+/// Runs a 200 s ch7 case 1 across namespaces, injects `fault` once it runs, and returns the
+/// time from the fault to the launcher's end, the output folder and the run id.
+fn fault_mid_run(work: &Path, fault: Fault, method: &str) -> (Duration, PathBuf, String, String) {
+    let scenario = long_scenario(work, "ch7-case1.toml", 200.0);
+    let tag = match fault {
+        Fault::KillAgent => "ka",
+        Fault::KillCoordinator => "kc",
+        Fault::CutOffAgent => "cut",
+    };
+    let prefix = format!("f{tag}{}", std::process::id() % 10_000);
+    let out = work.join(format!("{tag}-{method}"));
+    let run = unique(&format!("{tag}{}", &method[..1]));
+    let team = team(&prefix, 3, &launch_line(&scenario, method, &out, &run, "--plain-tcp"));
+    let env = team_env(&prefix, Duration::from_secs(30));
+    // Running: rows are being written.
+    let t0 = Instant::now();
+    while std::fs::read_to_string(out.join("trajectory.csv")).map_or(0, |t| t.lines().count()) < 200 {
+        assert!(t0.elapsed() < Duration::from_secs(120), "{tag}: the run did not start");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let of_run = |needle: &str| {
+        processes_with(&run).into_iter().find(|&p| {
+            let cmd = std::fs::read(format!("/proc/{p}/cmdline")).unwrap_or_default();
+            String::from_utf8_lossy(&cmd).contains(needle)
+        })
+    };
+    let launcher = of_run("\u{0}launch\u{0}").expect("the launcher runs");
+    let faulted = Instant::now();
+    match fault {
+        Fault::KillAgent => {
+            let pid = of_run("--robot\u{0}1\u{0}").expect("agent 1 runs");
+            unsafe { libc::kill(pid as i32, libc::SIGKILL) };
+        }
+        Fault::KillCoordinator => {
+            let pid = of_run("\u{0}coordinator\u{0}").expect("the coordinator runs");
+            unsafe { libc::kill(pid as i32, libc::SIGKILL) };
+        }
+        Fault::CutOffAgent => {
+            let st =
+                Command::new("ip").args(["-n", &env["ROBOT_NS_1"], "link", "set", "eth0", "down"]).status();
+            assert!(st.is_ok_and(|s| s.success()), "ip link set down");
+        }
+    }
+    while Path::new(&format!("/proc/{launcher}")).exists() {
+        assert!(faulted.elapsed() < Duration::from_secs(30), "{tag}: the launcher did not end");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let took = faulted.elapsed();
+    let (_, _, err) = finish(team, Duration::from_secs(60));
+    assert!(namespaces_left(&prefix).is_empty(), "{tag}: namespaces left: {:?}", namespaces_left(&prefix));
+    assert!(processes_with(&run).is_empty(), "{tag}: processes of {run} outlive the team");
+    (took, out, run, err)
+}
+
+/// The clean end of a run stopped by a lost robot: summary, trajectory, logs.
+fn assert_named_end(out: &Path, what: &str) {
+    let sm = summary(out);
+    assert_eq!(sm["status"], "failed", "{what}: {sm}");
+    assert_eq!(sm["error"]["robot"], "B", "{what}: the summary names robot 1 (B): {sm}");
+    assert!(sm["error"]["step"].is_u64(), "{what}: the summary names the step: {sm}");
+    assert!(sm["error"]["message"].as_str().unwrap().contains("t = "), "{what}: and the time: {sm}");
+    let rows = csv_rows(&out.join("trajectory.csv"));
+    assert!(rows.len() > 100, "{what}: the trajectory is kept ({} rows)", rows.len());
+    assert_eq!(rows.len() as u64, sm["steps"].as_u64().unwrap() + 1, "{what}: every completed step, whole");
+}
+
+#[test]
+fn a_killed_agent_and_an_agent_cut_off_end_the_run_within_two_seconds() {
+    if !namespaces() {
+        return;
+    }
+    let _s = serial();
+    let work = work();
+    for (fault, method) in [
+        (Fault::KillAgent, "penalty"),
+        (Fault::KillAgent, "lagrange"),
+        (Fault::CutOffAgent, "penalty"),
+        (Fault::CutOffAgent, "projection"),
+    ] {
+        let (took, out, _, err) = fault_mid_run(work.path(), fault, method);
+        println!("{fault:?} {method}: the run ended {:.0} ms after the fault", took.as_secs_f64() * 1e3);
+        assert!(took < Duration::from_secs(2), "{fault:?} {method}: {took:?} to a clean end\n{err}");
+        assert_named_end(&out, &format!("{fault:?} {method}"));
+        let log = std::fs::read_to_string(out.join("coordinator.log")).unwrap();
+        assert!(log.contains("robot 1 (B)"), "{fault:?} {method}: the coordinator names robot 1:\n{log}");
+    }
+}
+
+#[test]
+fn a_killed_coordinator_ends_every_agent_within_two_seconds() {
+    if !namespaces() {
+        return;
+    }
+    let _s = serial();
+    let work = work();
+    for method in ["penalty", "projection"] {
+        let (took, out, _, err) = fault_mid_run(work.path(), Fault::KillCoordinator, method);
+        println!("KillCoordinator {method}: the run ended {:.0} ms after the kill", took.as_secs_f64() * 1e3);
+        assert!(took < Duration::from_secs(2), "{method}: {took:?} to a clean end\n{err}");
+        let sm = summary(&out);
+        assert_eq!(sm["status"], "failed");
+        assert!(sm["error"]["message"].as_str().unwrap().contains("coordinator"), "{sm}");
+        let rows = csv_rows(&out.join("trajectory.csv"));
+        assert!(rows.len() > 100 && rows.len() as u64 == sm["steps"].as_u64().unwrap() + 1, "{sm}");
+        for k in 0..3 {
+            let text = std::fs::read_to_string(out.join(format!("agent-{k}.log"))).unwrap();
+            assert!(text.contains("the coordinator is gone"), "agent {k} names the coordinator:\n{text}");
+        }
+    }
+}
+
+#[test]
+fn the_team_script_isolates_shared_memory_and_removes_everything_after_a_failure() {
+    if !namespaces() {
+        return;
+    }
+    let prefix = format!("fi{}", std::process::id() % 10_000);
+    let p = prefix.replace('-', "_");
+    let check = format!(
+        "set -e; . \"$FORMATION_TEAM\"; eval \"$ENTER_{p}_r0 touch /dev/shm/fm-probe /tmp/fm-probe\"; \
+         eval \"$ENTER_{p}_r0 test -e /dev/shm/fm-probe\"; \
+         if eval \"$ENTER_{p}_r1 test -e /dev/shm/fm-probe\"; then exit 10; fi; \
+         if eval \"$ENTER_{p}_c test -e /tmp/fm-probe\"; then exit 11; fi; \
+         test ! -e /dev/shm/fm-probe || exit 12; \
+         ip -n \"$ROBOT_NS_1\" -br addr show eth0 | grep -q 169.254. || exit 13; exit 7"
+    );
+    let (st, _, err) = finish(team(&prefix, 2, &check), Duration::from_secs(60));
+    assert_eq!(st.code(), Some(7), "the command's own status comes back (10-13: isolation broken)\n{err}");
+    assert!(namespaces_left(&prefix).is_empty(), "{:?}", namespaces_left(&prefix));
+    assert!(!Path::new(&format!("/run/formation-netns/{prefix}")).exists());
+}
