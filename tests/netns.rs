@@ -5,6 +5,7 @@
 //! named in summary.json, with the trajectory kept and nothing left running or behind.
 //!
 //! Needs root (CI runs as root); where namespaces cannot be made every test says so and passes.
+#![allow(unsafe_code)] // geteuid, and libc::kill of the processes a test faults
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};

@@ -27,7 +27,7 @@ fn a_launch_over_zenoh_on_loopback_equals_formation_run() {
     let _s = serial();
     let work = tempfile::tempdir().unwrap();
     let s = config("ch7-case2.toml");
-    for method in ["penalty", "lagrange"] {
+    for method in ["lagrange", "penalty", "projection"] {
         let out = work.path().join(format!("z-{method}"));
         let run = unique(&format!("zl{}", &method[..1]));
         let (st, o, e) = run_to(

@@ -100,6 +100,7 @@ fn describe(s: &ExitStatus) -> String {
 
 /// Starts one child in process group `pgid` (0: a new group led by the child), with the secret
 /// on its standard input and its standard error into `log`; behind `prefix` when not empty.
+#[allow(unsafe_code)] // setpgid and prctl between fork and exec
 fn spawn(
     prefix: &[String],
     exe: &Path,
@@ -152,6 +153,7 @@ fn spawn(
 }
 
 /// Sends `sig` to the process group `pgid`.
+#[allow(unsafe_code)] // killpg
 fn signal_group(pgid: i32, sig: i32) {
     if pgid > 0 {
         // SAFETY: plain syscall on the group of our own children.

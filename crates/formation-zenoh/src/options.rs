@@ -153,8 +153,12 @@ impl ZenohOptions {
         insert(&mut cfg, "scouting/gossip/enabled", "false")?;
         insert(&mut cfg, "transport/link/tx/lease", &DEFAULT_LEASE.as_millis().to_string())?;
         insert(&mut cfg, "transport/link/tx/keep_alive", "4")?;
-        insert(&mut cfg, "connect/retry/period_init_ms", "100")?;
-        insert(&mut cfg, "connect/retry/period_max_ms", "1000")?;
+        // `connect/retry` is unset by default: its leaves cannot be set one by one.
+        insert(
+            &mut cfg,
+            "connect/retry",
+            "{ period_init_ms: 100, period_max_ms: 1000, period_increase_factor: 2 }",
+        )?;
         if let Some(path) = &self.config_file {
             let err = |reason: String| OptionsError::File { path: path.clone(), reason };
             let text = std::fs::read_to_string(path).map_err(|e| err(e.to_string()))?;
