@@ -4,7 +4,8 @@
 //! Precedence, lowest first: this crate's defaults (below), the JSON5 file of `--zenoh-config`,
 //! then the flags (`--listen`, `--connect`, the TLS files). The defaults:
 //!
-//! - mode: `router` for the coordinator (agents need only its address), `peer` for agents;
+//! - mode: `router` for the coordinator (agents need only its address), `client` for agents
+//!   (waiting up to 10 s for the router);
 //! - no endpoint of its own: an agent listens nowhere and the coordinator only where told
 //!   (Zenoh's own default would listen on every interface);
 //! - scouting off, multicast and gossip alike: a process meets only the endpoints it is given;
@@ -146,8 +147,14 @@ impl ZenohOptions {
     /// The Zenoh configuration of a process in `role`.
     pub fn config(&self, role: Role) -> Result<zenoh::Config, OptionsError> {
         let mut cfg = zenoh::Config::default();
-        let mode = if role == Role::Coordinator { "router" } else { "peer" };
+        // Agents are clients of the router: a peer behind a router does not see the other
+        // peers' liveliness tokens, so Method II's agents took their neighbours for gone. A
+        // client waits up to 10 s for a router that starts after it.
+        let mode = if role == Role::Coordinator { "router" } else { "client" };
         insert(&mut cfg, "mode", &format!("\"{mode}\""))?;
+        if role != Role::Coordinator {
+            insert(&mut cfg, "connect/timeout_ms", "10000")?;
+        }
         insert(&mut cfg, "listen/endpoints", "[]")?;
         insert(&mut cfg, "scouting/multicast/enabled", "false")?;
         insert(&mut cfg, "scouting/gossip/enabled", "false")?;
@@ -288,7 +295,7 @@ mod tests {
         assert_eq!(cfg.get_json("scouting/multicast/enabled").unwrap(), "false");
         assert_eq!(cfg.get_json("transport/link/tx/lease").unwrap(), "700");
         assert_eq!(cfg.get_json("connect/endpoints").unwrap(), "[\"tcp/127.0.0.1:9\"]", "the flag wins");
-        assert_eq!(cfg.get_json("mode").unwrap(), "\"peer\"");
+        assert_eq!(cfg.get_json("mode").unwrap(), "\"client\"");
         std::fs::write(&f, "{ not json5").unwrap();
         assert!(matches!(o.config(Role::Agent(1)), Err(OptionsError::File { .. })));
     }
