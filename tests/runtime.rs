@@ -7,131 +7,16 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
-use formation_tests::{config, formation_bin};
+use formation_tests::{
+    config, csv_rows, finish, formation_bin, leftovers, long_scenario, max_position_difference,
+    processes_with, run_to, start, summary, unique,
+};
 
 /// The tests of this file start whole runs and time how fast failures propagate: one at a time.
 static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 fn serial() -> std::sync::MutexGuard<'static, ()> {
     SERIAL.lock().unwrap_or_else(|p| p.into_inner())
-}
-
-/// Starts `formation <args>` under `taskset -c 0,1`.
-fn start(args: &[&str]) -> Child {
-    Command::new("taskset")
-        .arg("-c")
-        .arg("0,1")
-        .arg(formation_bin())
-        .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("taskset and the formation binary run")
-}
-
-/// Waits for `child` at most `limit`; kills it (and fails) beyond.
-fn finish(mut child: Child, limit: Duration) -> (ExitStatus, String, String) {
-    let t0 = Instant::now();
-    loop {
-        if let Some(s) = child.try_wait().expect("wait") {
-            let out = child.wait_with_output().expect("output");
-            return (
-                s,
-                String::from_utf8_lossy(&out.stdout).into(),
-                String::from_utf8_lossy(&out.stderr).into(),
-            );
-        }
-        if t0.elapsed() > limit {
-            let _ = child.kill();
-            let _ = child.wait();
-            panic!("process did not finish within {limit:?}");
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-}
-
-fn run_to(args: &[&str], limit: Duration) -> (ExitStatus, String, String) {
-    finish(start(args), limit)
-}
-
-fn csv_rows(path: &Path) -> Vec<Vec<f64>> {
-    std::fs::read_to_string(path)
-        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
-        .lines()
-        .skip(1)
-        .map(|l| l.split(',').map(|v| v.parse().unwrap_or(f64::NAN)).collect())
-        .collect()
-}
-
-fn summary(dir: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).expect("summary.json"))
-        .expect("json")
-}
-
-/// Largest position difference between two trajectories (every robot, every step), asserting
-/// they have the same steps.
-fn max_position_difference(a: &Path, b: &Path, robots: usize) -> f64 {
-    let (ra, rb) = (csv_rows(a), csv_rows(b));
-    assert_eq!(ra.len(), rb.len(), "{} and {} have different lengths", a.display(), b.display());
-    let mut worst = 0.0_f64;
-    for (x, y) in ra.iter().zip(&rb) {
-        assert_eq!(x[0], y[0], "times differ");
-        for r in 0..robots {
-            for c in [1 + 4 * r, 2 + 4 * r] {
-                worst = worst.max((x[c] - y[c]).abs());
-            }
-        }
-    }
-    worst
-}
-
-/// Files of the run in /dev/shm and /tmp/iceoryx2 (iceoryx2 prefixes them with the run id).
-fn leftovers(run: &str) -> Vec<PathBuf> {
-    let needle = format!("iox2_fm_{run}.");
-    let mut found = Vec::new();
-    let mut stack = vec![PathBuf::from("/dev/shm"), PathBuf::from("/tmp/iceoryx2")];
-    while let Some(dir) = stack.pop() {
-        let Ok(entries) = std::fs::read_dir(&dir) else { continue };
-        for e in entries.flatten() {
-            let p = e.path();
-            if p.is_dir() {
-                stack.push(p);
-            } else if e.file_name().to_string_lossy().starts_with(&needle) {
-                found.push(p);
-            }
-        }
-    }
-    found
-}
-
-/// Processes whose command line mentions `needle`.
-fn processes_with(needle: &str) -> Vec<u32> {
-    let mut pids = Vec::new();
-    for e in std::fs::read_dir("/proc").into_iter().flatten().flatten() {
-        let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else { continue };
-        if let Ok(cmd) = std::fs::read(e.path().join("cmdline")) {
-            if String::from_utf8_lossy(&cmd).contains(needle) && pid != std::process::id() {
-                pids.push(pid);
-            }
-        }
-    }
-    pids
-}
-
-fn unique(tag: &str) -> String {
-    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().subsec_nanos();
-    format!("t{tag}-{}-{nanos:x}", std::process::id())
-}
-
-/// A copy of a config with `t_final` changed (so that a run lasts long enough to be killed).
-fn long_scenario(dir: &Path, name: &str, t_final: f64) -> PathBuf {
-    let text = std::fs::read_to_string(config(name)).unwrap();
-    let start = text.find("t_final = ").unwrap();
-    let end = start + text[start..].find('\n').unwrap();
-    let text = format!("{}t_final = {t_final}{}", &text[..start], &text[end..]);
-    let path = dir.join(name);
-    std::fs::write(&path, text).unwrap();
-    path
 }
 
 /// Launches a 200 s copy of ch7 case 1 under `method`, lets it run 1.5 s, then SIGKILLs the

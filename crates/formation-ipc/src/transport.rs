@@ -435,6 +435,11 @@ impl Transport for Iceoryx2 {
         if !swept.is_empty() {
             tracing::info!(runs = swept.len(), "removed the leftovers of crashed runs");
         }
+        // The children inherit the launcher's limits: the coordinator, the process with the
+        // most services, must fit in them (checked here so the launcher, not only the
+        // coordinator's log, says so).
+        let n = plan.n();
+        resources::ensure_fds("coordinator", if plan.uplinks { 2 * n } else { 0 }, n)?;
         resources::check_shm(plan)
     }
 

@@ -307,8 +307,7 @@ impl<'a> Agent<'a> {
             let (h, c) = match self.codec.open_control(&self.inbox) {
                 Ok(v) => v,
                 Err(e) => {
-                    warn!("ignored a control frame: {e}");
-                    self.report.skipped += 1;
+                    crate::protocol::note_ignored(&mut self.report.skipped, "control frame", &e);
                     continue;
                 }
             };
@@ -524,7 +523,15 @@ impl<'a> Agent<'a> {
                     return Ok(None);
                 }
                 let fault = |what: String| PeerFault::Protocol { role: Role::Coordinator, what };
-                let (h, m) = codec.open_down(inbox).map_err(|e| fault(format!("a downlink that {e}")))?;
+                // A frame that does not open (MAC, run, layout) cannot be told apart from an
+                // intruder's: dropped and counted, never blamed on the coordinator.
+                let (h, m) = match codec.open_down(inbox) {
+                    Ok(v) => v,
+                    Err(e) => {
+                        crate::protocol::note_ignored(skipped, "downlink", &e);
+                        return Ok(None);
+                    }
+                };
                 if h.sender != crate::ids::COORDINATOR_ID || m.robot != robot {
                     return Err(fault(format!(
                         "a downlink for robot {} from sender {} on robot {robot}'s channel",
@@ -576,7 +583,13 @@ impl<'a> Agent<'a> {
                         continue;
                     }
                     let fault = |what: String| PeerFault::Protocol { role: Role::Agent(j), what };
-                    let (h, m) = codec.open_up(inbox).map_err(|e| fault(format!("an uplink that {e}")))?;
+                    let (h, m) = match codec.open_up(inbox) {
+                        Ok(v) => v,
+                        Err(e) => {
+                            crate::protocol::note_ignored(&mut report.skipped, "uplink", &e);
+                            continue;
+                        }
+                    };
                     if h.sender != j {
                         return Err(fault(format!(
                             "an uplink of sender {} on robot {j}'s channel",

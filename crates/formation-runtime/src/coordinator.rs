@@ -234,6 +234,8 @@ struct Coordinator<'s, 'b> {
     stage_count: u64,
     frame: Vec<u8>,
     inbox: Vec<u8>,
+    /// Frames that did not open (forged, corrupted, another run's), dropped.
+    ignored: u64,
 }
 
 impl<'s, 'b> Coordinator<'s, 'b> {
@@ -265,6 +267,7 @@ impl<'s, 'b> Coordinator<'s, 'b> {
             stage_count: 0,
             frame: Vec::with_capacity(crate::protocol::wire::MAX_FRAME),
             inbox: Vec::with_capacity(crate::protocol::wire::MAX_FRAME),
+            ignored: 0,
         }
     }
 
@@ -294,7 +297,7 @@ impl<'s, 'b> Coordinator<'s, 'b> {
             Err(Err(reason)) => {
                 error!("refusing the run: {reason}");
                 let _ = self.send_control(link, &Control::Stop { ok: false, reason });
-                self.linger(link);
+                self.linger(link, None);
                 return Ok(EXIT_REFUSED);
             }
             Err(Ok(())) => {
@@ -372,8 +375,7 @@ impl<'s, 'b> Coordinator<'s, 'b> {
                 .collect(),
         });
         summary.write(out)?;
-        self.linger(link);
-        Ok(match end {
+        let code = match &end {
             End::Completed => {
                 info!(steps = outcome.steps, wall_s = wall.as_secs_f64(), "run completed");
                 EXIT_OK
@@ -390,14 +392,24 @@ impl<'s, 'b> Coordinator<'s, 'b> {
                 warn!("run terminated by signal");
                 EXIT_TERMINATED
             }
-        })
+        };
+        // The robot at fault (stuck, or gone) will not answer: nobody waits for it.
+        let at_fault = match &end {
+            End::Peer { robot, .. } => *robot,
+            _ => None,
+        };
+        self.linger(link, at_fault);
+        Ok(code)
     }
 
-    /// Stays until every agent that was seen has left, or [`LINGER`] has passed.
-    fn linger(&mut self, link: &mut dyn CoordinatorLink) {
+    /// Stays until every agent that was seen (but `skip`) has left, or [`LINGER`] has passed.
+    fn linger(&mut self, link: &mut dyn CoordinatorLink, skip: Option<usize>) {
         let until = Clock::now() + LINGER;
         while Clock::now() < until {
-            let left = self.members.iter().all(|m| m.instance.is_none() || link.check_peers(&[*m]).is_err());
+            let left =
+                self.members.iter().enumerate().all(|(r, m)| {
+                    Some(r) == skip || m.instance.is_none() || link.check_peers(&[*m]).is_err()
+                });
             if left {
                 return;
             }
@@ -425,7 +437,7 @@ impl<'s, 'b> Coordinator<'s, 'b> {
                 let (h, st) = match self.codec.open_status(&self.inbox) {
                     Ok(v) => v,
                     Err(e) => {
-                        warn!("ignored a status frame: {e}");
+                        crate::protocol::note_ignored(&mut self.ignored, "status frame", &e);
                         continue;
                     }
                 };
@@ -518,7 +530,7 @@ impl<'s, 'b> Coordinator<'s, 'b> {
             let (h, st) = match self.codec.open_status(&self.inbox) {
                 Ok(v) => v,
                 Err(e) => {
-                    warn!("ignored a status frame: {e}");
+                    crate::protocol::note_ignored(&mut self.ignored, "status frame", &e);
                     continue;
                 }
             };
@@ -663,7 +675,7 @@ impl<'s, 'b> Coordinator<'s, 'b> {
             let (h, m) = match self.codec.open_record(&self.inbox) {
                 Ok(v) => v,
                 Err(e) => {
-                    warn!("ignored a record frame: {e}");
+                    crate::protocol::note_ignored(&mut self.ignored, "record frame", &e);
                     continue;
                 }
             };
@@ -713,7 +725,7 @@ impl<'s, 'b> Coordinator<'s, 'b> {
         let waited = Clock::now();
         let deadline = waited + self.spec.timeout;
         let names = &self.sc.names;
-        let Self { codec, inbox, seq_up, members, up, waiter, .. } = &mut *self;
+        let Self { codec, inbox, seq_up, members, up, waiter, ignored, .. } = &mut *self;
         let peers: Vec<Peer> = members.clone();
         let r = waiter.until(link, deadline, &peers, |link| {
             for j in 0..n {
@@ -733,7 +745,13 @@ impl<'s, 'b> Coordinator<'s, 'b> {
                     step: Some(step),
                     message: PeerFault::Protocol { role: Role::Agent(j as u32), what }.describe(names),
                 };
-                let (h, m) = codec.open_up(inbox).map_err(|e| bad(format!("an uplink that {e}")))?;
+                let (h, m) = match codec.open_up(inbox) {
+                    Ok(v) => v,
+                    Err(e) => {
+                        crate::protocol::note_ignored(ignored, "uplink", &e);
+                        continue;
+                    }
+                };
                 if h.sender as usize != j {
                     return Err(bad(format!("an uplink of sender {} on robot {j}'s channel", h.sender)));
                 }
@@ -830,13 +848,20 @@ impl<'s, 'b> Coordinator<'s, 'b> {
                     (!self.book.complete() && pending) || (self.book.complete() && self.reports[r].is_none())
                 })
                 .collect();
-            let limit = self.spec.timeout + crate::COORDINATOR_GRACE;
+            // Under Method II the agents wait for each other: a stuck robot's neighbours see it
+            // first (after the timeout) and say so; the coordinator, which sees everyone fall
+            // silent, waits COORDINATOR_GRACE longer so that their reports name the robot.
+            // Otherwise (free, and the tail of I and III) only the coordinator can tell.
+            let coupled = !method.has_coordinator() && !p.formation.is_empty();
+            let limit =
+                if coupled { self.spec.timeout + crate::COORDINATOR_GRACE } else { self.spec.timeout };
             let deadline = awaited.iter().map(|&r| self.progress[r] + limit).min().unwrap_or(waited + limit);
             let peers: Vec<Peer> = awaited.iter().map(|&r| self.members[r]).collect();
             if Clock::now() >= deadline {
                 let stuck: Vec<usize> =
                     awaited.iter().copied().filter(|&r| self.progress[r] + limit <= Clock::now()).collect();
                 let silent = stuck.first().map_or(limit, |&r| self.progress[r].elapsed());
+
                 return Err(self.blame(link, WaitError::Timeout { waited: silent }, &stuck));
             }
             // Records do not wake the coordinator (one wake-up per record would cost n per

@@ -255,12 +255,16 @@ pub fn launch<T: Transport>(
             signal_group(pgid, libc::SIGTERM);
             grace = Some((Clock::now(), true));
         }
-        // Once the coordinator or any process has ended, the rest get 3 s to follow, then
-        // SIGTERM, then SIGKILL 2 s later.
+        // Once any process has ended, the rest get 3 s to follow (they see it gone and stop on
+        // their own); once the coordinator has ended, the run's outcome is written and 1 s is
+        // enough. Then SIGCONT and SIGTERM (a stopped process handles SIGTERM only once
+        // continued), then SIGKILL 2 s later.
         let someone_ended = procs.iter().any(|p| p.status.is_some());
+        let follow = if procs[0].status.is_some() { Duration::from_secs(1) } else { Duration::from_secs(3) };
         match grace {
             None if someone_ended => grace = Some((Clock::now(), false)),
-            Some((since, false)) if since.elapsed() > Duration::from_secs(3) => {
+            Some((since, false)) if since.elapsed() > follow => {
+                signal_group(pgid, libc::SIGCONT);
                 signal_group(pgid, libc::SIGTERM);
                 grace = Some((Clock::now(), true));
             }

@@ -10,8 +10,8 @@
 //! The runtime is generic over a [`transport::Transport`]: the agent and the coordinator speak
 //! [`protocol`] frames through [`transport::AgentLink`] / [`transport::CoordinatorLink`], and
 //! every deadline, liveness decision, membership and authentication rule is here, the same over
-//! every transport (`formation-ipc`: iceoryx2 shared memory on one host; [`memory`]: threads of
-//! one process, for tests).
+//! every transport (`formation-ipc`: shared memory on one host; [`memory`]: threads of one
+//! process, for tests).
 
 pub mod agent;
 pub mod coordinator;

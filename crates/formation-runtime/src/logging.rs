@@ -1,5 +1,6 @@
 //! One log file per process (`coordinator.log`, `agent-<k>.log`), filtered by `RUST_LOG`
-//! (default `info`, iceoryx2 at `error`). Every line is written through to the file at once, so
+//! (default: the caller's directives, e.g. `info` with a noisy transport library at `error`).
+//! Every line is written through to the file at once, so
 //! a process that is killed loses nothing it logged.
 
 use std::fs::{File, OpenOptions};
@@ -8,8 +9,9 @@ use std::sync::Mutex;
 
 use anyhow::{Context, Result};
 
-/// Installs the global subscriber writing to `path` (appending).
-pub fn to_file(path: &Path) -> Result<()> {
+/// Installs the global subscriber writing to `path` (appending), filtered by `RUST_LOG` or else
+/// by `default_filter` (an `EnvFilter` directive string).
+pub fn to_file(path: &Path, default_filter: &str) -> Result<()> {
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
@@ -19,7 +21,7 @@ pub fn to_file(path: &Path) -> Result<()> {
         .open(path)
         .with_context(|| format!("cannot open the log file {}", path.display()))?;
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,iceoryx2=error"));
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default_filter));
     tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_ansi(false)

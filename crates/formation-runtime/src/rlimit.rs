@@ -1,5 +1,5 @@
-//! The open-file limit: iceoryx2 keeps about 5–6 file descriptors per connected peer (shared
-//! memory segments, the zero-copy connection, the event socket, service files), so a
+//! The open-file limit: a shared-memory transport keeps several file descriptors per connected
+//! peer (memory segments, the zero-copy connection, the event socket, service files), so a
 //! coordinator connected to 100 agents needs several hundred. Every role raises its soft
 //! `RLIMIT_NOFILE` to the hard limit at start and says clearly when even that is too low.
 

@@ -5,8 +5,8 @@
 //! message into one.
 //!
 //! What it does not protect against: a process of the *same user* can read another process's
-//! memory (ptrace, `/proc/<pid>/mem`) and so the secret; on one host, iceoryx2's shared memory is
-//! readable by that user too. See docs/reliability.md.
+//! memory (ptrace, `/proc/<pid>/mem`) and so the secret; on one host, the shared-memory transport's
+//! segments are readable by that user too. See docs/reliability.md.
 
 use std::io::Read;
 use std::path::Path;

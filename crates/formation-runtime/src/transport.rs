@@ -196,7 +196,7 @@ pub trait CoordinatorLink: Link {
 
 /// A way for the processes of a run to reach each other.
 pub trait Transport {
-    /// Short name (`iceoryx2`, `zenoh`, `memory`), for logs and summaries.
+    /// Short name (as `--transport` spells it, or `memory`), for logs and summaries.
     fn name(&self) -> &'static str;
 
     /// Opens the endpoints of agent `me` per `plan` and runs `f` with them; everything is

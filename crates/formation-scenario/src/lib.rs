@@ -1,5 +1,6 @@
 //! Scenario files: parsing, validation, and building the method a run uses.
 
+pub mod names;
 mod rigidity;
 pub mod schema;
 mod validate;
@@ -168,16 +169,39 @@ impl Overrides {
     }
 }
 
-/// The file's text, or the one issue saying why it cannot be read.
+/// Largest scenario file read (a team of a thousand robots with every option is well under).
+pub const MAX_FILE_BYTES: u64 = 4 << 20;
+
+/// The file's text, or the one issue saying why it cannot be read: only regular files (a FIFO
+/// or a device would block or never end) of at most [`MAX_FILE_BYTES`].
 fn read(path: &Path) -> Result<String, ScenarioError> {
-    std::fs::read_to_string(path).map_err(|e| ScenarioError {
+    use std::io::Read;
+    let fail = |problem: String, fix: &str| ScenarioError {
         path: path.to_path_buf(),
-        issues: vec![Issue {
-            field: "(file)".into(),
-            problem: format!("cannot be read: {e}"),
-            fix: "check the path and its permissions".into(),
-        }],
-    })
+        issues: vec![Issue { field: "(file)".into(), problem, fix: fix.into() }],
+    };
+    let meta = std::fs::metadata(path)
+        .map_err(|e| fail(format!("cannot be read: {e}"), "check the path and its permissions"))?;
+    if !meta.is_file() {
+        return Err(fail("is not a regular file".into(), "give the path of a scenario file (TOML)"));
+    }
+    if meta.len() > MAX_FILE_BYTES {
+        return Err(fail(
+            format!("is {} bytes long; scenario files are at most {MAX_FILE_BYTES}", meta.len()),
+            "give the path of a scenario file (TOML)",
+        ));
+    }
+    let mut text = String::new();
+    std::fs::File::open(path).and_then(|f| f.take(MAX_FILE_BYTES + 1).read_to_string(&mut text)).map_err(
+        |e| fail(format!("cannot be read: {e}"), "check the path, its permissions and that it is UTF-8 text"),
+    )?;
+    if text.len() as u64 > MAX_FILE_BYTES {
+        return Err(fail(
+            format!("grew beyond {MAX_FILE_BYTES} bytes while being read"),
+            "give the path of a scenario file (TOML)",
+        ));
+    }
+    Ok(text)
 }
 
 impl Scenario {

@@ -385,12 +385,23 @@ pub struct LimitsCfg {
     /// A state magnitude beyond this is divergence.
     #[serde(default = "default_divergence")]
     pub divergence: f64,
+    /// Most steps a run may take (t_final / dt): a typo such as `dt = 1e-30` is refused
+    /// before it writes gigabytes. Default 10⁷.
+    #[serde(default = "default_max_steps")]
+    pub max_steps: u64,
 }
 
 impl Default for LimitsCfg {
     fn default() -> Self {
-        Self { divergence: default_divergence() }
+        Self { divergence: default_divergence(), max_steps: default_max_steps() }
     }
+}
+
+/// Default of `[limits] max_steps`.
+pub const DEFAULT_MAX_STEPS: u64 = 10_000_000;
+
+fn default_max_steps() -> u64 {
+    DEFAULT_MAX_STEPS
 }
 
 fn default_divergence() -> f64 {

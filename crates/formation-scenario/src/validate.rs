@@ -16,6 +16,7 @@ use formation_core::robot::{Robot, RobotModel};
 use formation_core::sim::SimConfig;
 use formation_core::{Instant, Vec2};
 
+use super::names::{name_problem, NameIndex, NAME_FIX};
 use super::rigidity as rigid;
 use super::schema::*;
 use super::{Issue, Scenario};
@@ -387,14 +388,8 @@ fn coordinate(names: &[String], s: &str) -> Option<usize> {
 pub(super) fn validate(file: &ScenarioFile, check_default_method: bool) -> Result<ValidParts, Vec<Issue>> {
     let mut c = Check { issues: Vec::new() };
     let meta = &file.scenario;
-    if meta.name.is_empty()
-        || !meta.name.chars().all(|ch| ch.is_ascii_alphanumeric() || ch == '-' || ch == '_')
-    {
-        c.add(
-            "scenario.name",
-            format!("\"{}\" is not a usable name", meta.name),
-            "use letters, digits, '-' and '_' only",
-        );
+    if let Some(problem) = name_problem(&meta.name) {
+        c.add("scenario.name", problem, NAME_FIX);
     }
     let default_method = parse_method(&meta.method);
     if default_method.is_none() {
@@ -407,6 +402,17 @@ pub(super) fn validate(file: &ScenarioFile, check_default_method: bool) -> Resul
     // Time.
     let dt_ok = c.positive("time.dt", file.time.dt);
     let tf_ok = c.positive("time.t_final", file.time.t_final);
+    if dt_ok && tf_ok {
+        let steps = file.time.t_final / file.time.dt;
+        let max = file.limits.max_steps;
+        if steps > max as f64 {
+            c.add(
+                "time.dt",
+                format!("t_final / dt = {steps:.3e} steps, more than limits.max_steps = {max}"),
+                "raise dt or lower t_final, or raise [limits] max_steps if you mean it",
+            );
+        }
+    }
     if dt_ok && tf_ok && file.time.dt > file.time.t_final {
         c.add(
             "time.dt",
@@ -456,16 +462,18 @@ pub(super) fn validate(file: &ScenarioFile, check_default_method: bool) -> Resul
     let mut robots = Vec::new();
     let mut init = Vec::new();
     let names: Vec<String> = file.robots.iter().map(|r| r.name.clone()).collect();
+    let (name_index, duplicates) = NameIndex::new(&names);
+    for &(k, first) in &duplicates {
+        c.add(
+            format!("robots[{k}].name"),
+            format!("\"{}\" is also the name of robots[{first}]", names[k]),
+            "give every robot a unique name",
+        );
+    }
     for (k, r) in file.robots.iter().enumerate() {
         let f = format!("robots[{k}]");
-        if r.name.is_empty() {
-            c.add(format!("{f}.name"), "is empty", "give every robot a name");
-        } else if names[..k].contains(&r.name) {
-            c.add(
-                format!("{f}.name"),
-                format!("\"{}\" is used twice", r.name),
-                "give every robot a unique name",
-            );
+        if let Some(problem) = name_problem(&r.name) {
+            c.add(format!("{f}.name"), problem, NAME_FIX);
         }
         let mass = r.mass.or(d.mass).unwrap_or(1.0);
         let damping = r.damping.or(d.damping).unwrap_or(0.0);
@@ -530,8 +538,7 @@ pub(super) fn validate(file: &ScenarioFile, check_default_method: bool) -> Resul
         let mut pairs: Vec<(usize, usize)> = Vec::new();
         for (k, e) in fm.edges.iter().enumerate() {
             let f = format!("formation.edges[{k}]");
-            let idx: Vec<Option<usize>> =
-                e.between.iter().map(|nm| names.iter().position(|x| x == nm)).collect();
+            let idx: Vec<Option<usize>> = e.between.iter().map(|nm| name_index.position(nm)).collect();
             for (s, i) in e.between.iter().zip(&idx) {
                 if i.is_none() {
                     c.add(

@@ -161,6 +161,18 @@ pub fn plot_run(dir: &Path, scenario: Option<&Path>) -> Result<Vec<std::path::Pa
     };
     let sc = Scenario::load(&file)?;
     let tr = formation_runtime::output::read_trajectory(&dir.join("trajectory.csv"))?;
+    if sc.name() != summary.scenario || sc.names != tr.names {
+        anyhow::bail!(
+            "{} is not the scenario of the run in {} (that run is of scenario {:?} with robots {:?}; this file \
+             describes {:?} with robots {:?}): omit --scenario to use the run's own file, or give the file it ran",
+            file.display(),
+            dir.display(),
+            summary.scenario,
+            tr.names,
+            sc.name(),
+            sc.names
+        );
+    }
     let method = summary.method.name();
     let name = sc.name().to_string();
     let title = format!("{name}: {method}");

@@ -9,7 +9,7 @@ use formation_core::integrate::Integrator;
 use formation_core::method::MethodKind;
 use formation_ipc::Iceoryx2;
 use formation_runtime::{agent, coordinator, launch, logging, RunId, RunSecret, RunSpec, Termination};
-use formation_runtime::{EXIT_ERROR, EXIT_NUMERICAL, EXIT_REFUSED};
+use formation_runtime::{EXIT_ERROR, EXIT_NUMERICAL, EXIT_OK, EXIT_REFUSED};
 use formation_scenario::{Form, Overrides, Scenario, ScenarioError};
 
 /// Plan the motion of a team of robots keeping a rigid formation through a field of obstacles.
@@ -342,7 +342,7 @@ struct RuntimeArgs {
     /// Seconds a process waits for a peer's awaited message before it declares the peer stuck
     /// (a dead peer is noticed within tens of milliseconds whatever this is). Default 10: long
     /// enough for a loaded machine to deschedule a process for seconds; at most one day.
-    #[arg(long, default_value = "10", value_parser = parse_timeout)]
+    #[arg(long, default_value = "10", value_parser = parse_timeout, allow_hyphen_values = true)]
     timeout: std::time::Duration,
 }
 
@@ -471,7 +471,14 @@ impl From<IntegratorArg> for Integrator {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    // A usage error is an error in the options (1), like a bad --dt; help and version are 0.
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            let _ = e.print();
+            return ExitCode::from(if e.use_stderr() { EXIT_ERROR } else { EXIT_OK });
+        }
+    };
     match &cli.command {
         Command::Agent { scenario, run, robot, method, log_dir, time, rt, secret } => {
             return role(run, log_dir.as_deref(), &format!("agent-{robot}.log"), |run, dir, termination| {
@@ -565,7 +572,7 @@ fn main() -> ExitCode {
                         if !quiet {
                             let processes = s.runtime.as_ref().map_or(0, |r| r.processes);
                             println!(
-                                "run {} ({processes} processes): {:?} · {} steps in {:.3} s · formation error max {:.3e} · centroid {:.4} from the target",
+                                "run {} ({processes} processes): {} · {} steps in {:.3} s · formation error max {:.3e} · centroid {:.4} from the target",
                                 l.run,
                                 s.status,
                                 s.steps,
@@ -752,7 +759,15 @@ fn report(e: anyhow::Error) -> ExitCode {
         return ExitCode::from(if se.is_options_only() { EXIT_ERROR } else { EXIT_REFUSED });
     }
     eprintln!("error: {e:#}");
-    ExitCode::from(EXIT_ERROR)
+    // The machine cannot carry the run (file descriptors, shared memory, step count): refused
+    // before anything started, like an invalid scenario.
+    let refused = e.chain().any(|c| {
+        matches!(
+            c.downcast_ref::<formation_runtime::transport::TransportError>(),
+            Some(formation_runtime::transport::TransportError::Resources(_))
+        )
+    });
+    ExitCode::from(if refused { EXIT_REFUSED } else { EXIT_ERROR })
 }
 
 /// Runs an agent or coordinator of run `run`: its log goes to `<dir>/<log>` (dir: the given
@@ -775,7 +790,7 @@ fn role(
         Err(e) => return report(anyhow::anyhow!("cannot install the signal handler: {e}")),
     };
     let r = formation_runtime::output::create_run_dir(&dir)
-        .and_then(|()| logging::to_file(&dir.join(log)))
+        .and_then(|()| logging::to_file(&dir.join(log), "info,iceoryx2=error"))
         .and_then(|()| f(&run, &dir, termination));
     match r {
         Ok(code) => ExitCode::from(code),

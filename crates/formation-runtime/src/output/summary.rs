@@ -26,6 +26,17 @@ pub enum RunStatus {
     Terminated,
 }
 
+impl std::fmt::Display for RunStatus {
+    /// The word summary.json uses.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            RunStatus::Completed => "completed",
+            RunStatus::Failed => "failed",
+            RunStatus::Terminated => "terminated",
+        })
+    }
+}
+
 /// How the method was evaluated.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]

@@ -86,3 +86,13 @@ pub fn check_stage(got: StageKey, want: StageKey, check_time: bool) -> Result<()
 pub fn stage_index(step: u64, stage: u32, stages: usize) -> u64 {
     step * stages as u64 + u64::from(stage)
 }
+
+/// Counts a frame that did not open (MAC, run tag, layout) and logs it: the first ten, then at
+/// every power of two, so a flood of forged frames cannot fill the log. Such a frame cannot be
+/// told apart from an intruder's, so it is never blamed on the channel's owner.
+pub(crate) fn note_ignored(count: &mut u64, what: &str, e: &wire::WireError) {
+    *count += 1;
+    if *count <= 10 || count.is_power_of_two() {
+        tracing::warn!(ignored = *count, "ignored a {what}: {e}");
+    }
+}

@@ -105,9 +105,22 @@ fn find_configs(given: Option<&Path>) -> Result<PathBuf> {
     )
 }
 
+/// Creates `dir` and writes a file into it, so that an output path that cannot be written is
+/// refused before minutes of work, not after.
+fn check_writable(dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("cannot create the report folder {}", dir.display()))?;
+    let probe = dir.join(format!(".write-test-{}", std::process::id()));
+    std::fs::write(&probe, b"")
+        .with_context(|| format!("cannot write into the report folder {}", dir.display()))?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
+}
+
 /// Runs everything and writes the report.
 pub fn generate(opts: &Options) -> Result<Written> {
     let clock = Clock::now();
+    check_writable(&opts.out)?;
     let say = |what: &str| eprintln!("report [{:6.1} s] {what}", clock.elapsed().as_secs_f64());
     let configs = find_configs(opts.configs.as_deref())?;
     let ch7 = CH7.iter().map(|n| cases::load(&configs, n)).collect::<Result<Vec<_>>>()?;
