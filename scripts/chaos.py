@@ -28,8 +28,13 @@ import time
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 EXE = os.path.join(ROOT, "target", "release", "formation")
 DOCUMENTED = {0, 1, 2, 3, 4, 130}
-SCENARIOS = ["ch7-case1.toml", "ch7-case2.toml", "ch7-case3.toml", "ch5-case3.toml"]
-METHODS = ["free", "penalty", "lagrange", "projection"]
+# (scenario, methods it runs under): chapter 5 case 5 has no [formation], so only `free`.
+SCENARIOS = [
+    ("ch7-case1.toml", ["penalty", "lagrange", "projection"]),
+    ("ch7-case2.toml", ["penalty", "lagrange", "projection"]),
+    ("ch7-case3.toml", ["penalty", "lagrange", "projection"]),
+    ("ch5-case5.toml", ["free"]),
+]
 T_FINAL = 8.0  # seconds simulated: 8 000 steps at the configs' dt
 BOUND = 60.0  # seconds a faulted launch may take to end
 
@@ -113,8 +118,8 @@ def main():
     counts, failures = {}, []
     try:
         for i in range(n):
-            name = rng.choice(SCENARIOS)
-            method = rng.choice(METHODS)
+            name, methods = rng.choice(SCENARIOS)
+            method = rng.choice(methods)
             if name not in paths:
                 paths[name] = scenario_copy(work, name)
             path = paths[name]

@@ -19,7 +19,7 @@ use formation_core::sim::{Outcome, Probe};
 use formation_core::{Instant, Vec2};
 use formation_scenario::{Overrides, Scenario};
 
-use crate::ids::RunId;
+use crate::ids::{Role, RunId};
 use crate::output::{read_trajectory, RunFailure, RunForm, Summary};
 use crate::secret::RunSecret;
 use crate::transport::{CoordinatorPlan, Transport};
@@ -236,11 +236,18 @@ pub fn launch<T: Transport>(
     }
     let mut interrupted = false;
     let mut grace: Option<(Clock, bool)> = None; // (since, SIGTERM already sent)
+                                                 // The first process that ended, if it failed: the likely cause when the coordinator could
+                                                 // not say (an agent killed before the run started, say).
+    let mut first_failed: Option<usize> = None;
     loop {
-        for p in &mut procs {
+        let anyone_ended = procs.iter().any(|p| p.status.is_some());
+        for (i, p) in procs.iter_mut().enumerate() {
             if p.status.is_none() {
                 if let Ok(Some(s)) = p.child.try_wait() {
                     p.status = Some(s);
+                    if !anyone_ended && !s.success() && first_failed.is_none() {
+                        first_failed = Some(i);
+                    }
                     if !s.success() && !opts.quiet {
                         eprintln!("  {} ended: {}", p.label, describe(&s));
                     }
@@ -278,7 +285,8 @@ pub fn launch<T: Transport>(
     // Everyone is reaped; remove what the transport keeps of the run.
     let _ = transport.cleanup(&run);
     let coordinator = procs[0].status;
-    let status = settle(&sc, kind, &run, &out, coordinator, interrupted, opts.timeout)?;
+    let culprit = first_failed.filter(|&i| i > 0).and_then(|i| Some((i - 1, procs[i].status?)));
+    let status = settle(&sc, kind, &run, &out, coordinator, culprit, interrupted, opts.timeout)?;
     let status = if status == EXIT_OK && procs.iter().any(|p| p.status.is_some_and(|s| !s.success())) {
         EXIT_PEER
     } else {
@@ -295,6 +303,7 @@ fn settle(
     run: &RunId,
     out: &Path,
     coordinator: Option<ExitStatus>,
+    culprit: Option<(usize, ExitStatus)>,
     interrupted: bool,
     timeout: Duration,
 ) -> Result<u8> {
@@ -315,9 +324,24 @@ fn settle(
     // whole rows, and the launcher writes the summary from them.
     let how = coordinator.map_or("was never reaped".to_string(), |s| describe(&s));
     let path = out.join("trajectory.csv");
+    if !path.exists() {
+        // It ended before the run began: an empty trajectory (the header), so that every run
+        // folder reads back.
+        let headings = sc.problem.robots.iter().any(|r| r.model.state_len() == 3);
+        crate::output::TrajectoryWriter::create(out, &sc.names, headings)?.finish()?;
+    }
     let rows = crate::output::truncate_to_whole_rows(&path).unwrap_or(0);
-    let message =
-        format!("the coordinator ended without a summary ({how}); the trajectory keeps {rows} whole rows");
+    let first = culprit.map(|(k, s)| {
+        format!(
+            "{} ended first ({}), then ",
+            crate::fault::who(Role::Agent(k as u32), &sc.names),
+            describe(&s)
+        )
+    });
+    let message = format!(
+        "{}the coordinator ended without a summary ({how}); the trajectory keeps {rows} whole rows",
+        first.unwrap_or_default()
+    );
     let outcome = outcome_of(sc, &path);
     let mut summary = Summary::new(sc, kind, RunForm::MultiProcess, &outcome, Duration::ZERO, &path);
     if interrupted {
@@ -326,7 +350,7 @@ fn settle(
         summary.fail(RunFailure {
             step: None,
             t: outcome.metrics.samples.checked_sub(1).map(|_| outcome.metrics.t_final),
-            robot: None,
+            robot: culprit.and_then(|(k, _)| sc.names.get(k).cloned()),
             cause: message.clone(),
             message: message.clone(),
         });
