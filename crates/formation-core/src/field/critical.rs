@@ -210,7 +210,8 @@ pub fn refine(nf: &NavigationFunction, seed: Vec2, opts: &CriticalOptions) -> Op
     let r0 = nf.workspace_radius();
     let tol = opts.step_tolerance * r0;
     let mut q = seed;
-    if !(nf.clearance(q) > 0.0) {
+    // Also refuses a NaN clearance.
+    if nf.clearance(q).partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         return None;
     }
     let mut g = nf.gradient(q);
