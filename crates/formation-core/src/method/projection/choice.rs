@@ -14,7 +14,135 @@
 //! (`2n − m > 3`) use column-pivoted QR of `J` itself (O(m² n)): its pivots are the dependent
 //! columns. Either way the choice is a pure function of the positions.
 
+use super::Independent;
 use crate::Vec2;
+
+/// A re-pick also needs the rcond to have fallen below this fraction of its value right after
+/// the last pick. Large minimally rigid teams are ill-conditioned at every orientation (a
+/// 10 × 10 lattice's best J_d has rcond ≈ 4 × 10⁻⁴, below any useful absolute threshold): on
+/// `team100-grid` the absolute test alone re-picked at 3102 of 12 000 steps, ending with a
+/// worse minimum rcond than one fixed choice. Small teams are unaffected (turn360's choices
+/// start at 0.25–0.45, so `repick_below` = 5 × 10⁻² decides there).
+const REPICK_DROP: f64 = 0.5;
+
+/// The independent coordinates in use, their index maps, and when to change them.
+///
+/// A fixed choice is installed at construction; the automatic one by [`Choice::pick`] at the
+/// first evaluation, and changed by [`Choice::repick`] when [`Choice::wants_repick`] says so.
+#[derive(Debug, Clone)]
+pub(super) struct Choice {
+    auto: bool,
+    repick_below: f64,
+    /// Number of independent coordinates `2n − m`.
+    k: usize,
+    /// The independent coordinates, ascending (empty before the first pick).
+    pub ind: Vec<usize>,
+    /// The dependent coordinates, ascending.
+    pub dep: Vec<usize>,
+    /// Whether each coordinate is independent.
+    pub is_ind: Vec<bool>,
+    /// Position of each coordinate within the independent or the dependent list.
+    pub pos: Vec<usize>,
+    history: Repicks,
+    /// rcond of J_d right after the last pick (∞ before the first factorization).
+    rcond_at_pick: f64,
+    picker: Picker,
+    /// The latest pick (compared with the current choice before anything is rebuilt).
+    picked: Vec<usize>,
+}
+
+impl Choice {
+    /// The choice of `independent` among `2n` coordinates, `k` of them independent; a fixed
+    /// list is installed at once.
+    pub fn new(n: usize, k: usize, independent: &Independent, repick_below: f64) -> Self {
+        let mut me = Self {
+            auto: *independent == Independent::Auto,
+            repick_below,
+            k,
+            ind: Vec::with_capacity(k),
+            dep: Vec::with_capacity(2 * n),
+            is_ind: vec![false; 2 * n],
+            pos: vec![0; 2 * n],
+            history: Repicks::new(k),
+            rcond_at_pick: f64::INFINITY,
+            picker: Picker::default(),
+            picked: Vec::with_capacity(k),
+        };
+        if let Independent::Fixed(list) = independent {
+            me.install(list);
+            me.history.set_initial(list);
+        }
+        me
+    }
+
+    /// Whether a choice is in place.
+    pub fn is_made(&self) -> bool {
+        !self.ind.is_empty()
+    }
+
+    /// The initial automatic choice at positions `q`.
+    pub fn pick(&mut self, q: &[Vec2], edges: &[(usize, usize)]) {
+        self.picker.pick(q, edges, self.k, &mut self.picked);
+        let ind = std::mem::take(&mut self.picked);
+        self.install(&ind);
+        self.history.set_initial(&ind);
+        self.picked = ind;
+    }
+
+    /// After a factorization with estimated rcond `rcond`: whether to re-pick now (automatic
+    /// choice, re-picks allowed, at a step start, and rcond below both `repick_below` and half
+    /// its value after the last pick). The first call records the rcond after the first pick.
+    pub fn wants_repick(&mut self, rcond: f64, step_start: bool, may_repick: bool) -> bool {
+        if self.rcond_at_pick.is_infinite() {
+            self.rcond_at_pick = rcond;
+        }
+        let repick_at = self.repick_below.min(REPICK_DROP * self.rcond_at_pick);
+        self.auto && may_repick && step_start && rcond < repick_at
+    }
+
+    /// Picks again at `q`; installs the pick and returns true if it differs from the current
+    /// choice. Picking allocates nothing; installing a new choice is once per re-pick.
+    pub fn repick(&mut self, q: &[Vec2], edges: &[(usize, usize)]) -> bool {
+        self.picker.pick(q, edges, self.k, &mut self.picked);
+        if self.picked == self.ind {
+            return false;
+        }
+        let ind = std::mem::take(&mut self.picked);
+        self.install(&ind);
+        self.picked = ind;
+        true
+    }
+
+    /// Records the re-pick just installed at time `t` (rcond before and after it).
+    pub fn record_repick(&mut self, t: f64, before: f64, after: f64) {
+        self.rcond_at_pick = after;
+        self.history.push(t, before, after, &self.ind);
+    }
+
+    /// The initial choice and every re-pick so far.
+    pub fn history(&self) -> &Repicks {
+        &self.history
+    }
+
+    /// Installs the index maps of the choice `ind`.
+    fn install(&mut self, ind: &[usize]) {
+        self.ind.clear();
+        self.ind.extend_from_slice(ind);
+        self.is_ind.fill(false);
+        for &c in ind {
+            self.is_ind[c] = true;
+        }
+        self.dep.clear();
+        let is_ind = &self.is_ind;
+        self.dep.extend((0..is_ind.len()).filter(|&c| !is_ind[c]));
+        for (i, &c) in self.ind.iter().enumerate() {
+            self.pos[c] = i;
+        }
+        for (i, &c) in self.dep.iter().enumerate() {
+            self.pos[c] = i;
+        }
+    }
+}
 
 /// Picks independent coordinates; keeps its scratch so that picking again allocates nothing.
 #[derive(Debug, Clone, Default)]
