@@ -15,6 +15,7 @@ pub mod integrate;
 pub mod linalg;
 pub mod method;
 pub mod metrics;
+pub mod motion;
 pub mod problem;
 pub mod robot;
 pub mod sim;

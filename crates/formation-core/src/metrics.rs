@@ -12,13 +12,31 @@ pub struct Sample {
     pub formation_error: f64,
     /// ‖C(q, t)‖₂.
     pub residual: f64,
-    /// Distance of the robots' centroid to the target.
+    /// Distance of the robots' centroid to the target (where it is at `t`): the tracking error.
     pub centroid_distance: f64,
     /// Smallest distance of any robot to any obstacle surface, if there are obstacles.
     pub clearance: Option<f64>,
     /// Reciprocal condition number of the matrix factored in the last evaluation of the step,
     /// for the methods that factor one.
     pub rcond: Option<f64>,
+    /// With wheel limits: the largest gap ‖ṗ_planned − ṗ_achieved‖ between an offset unicycle's
+    /// planned velocity and what its clipped wheels achieve (0 when nothing clips); `None` when
+    /// no robot has limits.
+    pub saturation: Option<f64>,
+}
+
+/// What wheel limits did over a run (offset unicycles with `max_speed` or `max_turn_rate`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct SaturationMetrics {
+    /// Samples at which some wheel command was clipped.
+    pub samples: usize,
+    /// Time of the first of them.
+    pub first_t: Option<f64>,
+    /// Largest ‖ṗ_planned − ṗ_achieved‖ of any robot.
+    pub shortfall_max: f64,
+    /// Largest formation error from the first clipped sample on: the error the limits cause
+    /// (before it, the offset points move exactly as point masses).
+    pub formation_error_max: Option<f64>,
 }
 
 /// Summary statistics of a run (or of the part of it that ran).
@@ -42,6 +60,12 @@ pub struct Metrics {
     pub centroid_distance_final: f64,
     /// Smallest centroid distance over the run.
     pub centroid_distance_min: f64,
+    /// Largest centroid distance to the target (the tracking error) over the run.
+    #[serde(default)]
+    pub tracking_error_max: f64,
+    /// Time of the largest tracking error.
+    #[serde(default)]
+    pub tracking_error_max_t: f64,
     /// First time the centroid came within the target tolerance, if it did.
     pub target_first_reached_t: Option<f64>,
     /// Whether the last sample is within the target tolerance.
@@ -54,6 +78,9 @@ pub struct Metrics {
     pub rcond_min: Option<f64>,
     /// Time of the last sample.
     pub t_final: f64,
+    /// What wheel limits did, when some robot has them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub saturation: Option<SaturationMetrics>,
 }
 
 /// Accumulates [`Metrics`] from [`Sample`]s and condition numbers.
@@ -87,12 +114,28 @@ impl MetricsAccumulator {
         m.residual_final = s.residual;
         m.centroid_distance_final = s.centroid_distance;
         m.centroid_distance_min = m.centroid_distance_min.min(s.centroid_distance);
+        if s.centroid_distance > m.tracking_error_max || m.samples == 1 {
+            m.tracking_error_max = s.centroid_distance;
+            m.tracking_error_max_t = s.t;
+        }
         m.target_reached = s.centroid_distance <= m.target_tolerance;
         if m.target_reached && m.target_first_reached_t.is_none() {
             m.target_first_reached_t = Some(s.t);
         }
         if let Some(c) = s.clearance {
             m.clearance_min = Some(m.clearance_min.map_or(c, |x| x.min(c)));
+        }
+        if let Some(short) = s.saturation {
+            let sat = m.saturation.get_or_insert_with(SaturationMetrics::default);
+            if short > 0.0 {
+                sat.samples += 1;
+                sat.first_t.get_or_insert(s.t);
+                sat.shortfall_max = sat.shortfall_max.max(short);
+            }
+            if sat.first_t.is_some() {
+                let e = sat.formation_error_max.map_or(s.formation_error, |x| x.max(s.formation_error));
+                sat.formation_error_max = Some(e);
+            }
         }
         m.t_final = s.t;
     }

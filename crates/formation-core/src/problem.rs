@@ -2,7 +2,9 @@
 
 use crate::field::{Drive, Field, Potential};
 use crate::formation::Formation;
+use crate::motion::Motion;
 use crate::robot::Robot;
+use crate::time::Instant;
 use crate::Vec2;
 
 /// A problem that cannot be set up.
@@ -44,8 +46,8 @@ pub struct Problem {
     pub drive: Drive,
     /// Distance constraints (possibly none).
     pub formation: Formation,
-    /// The goal, for metrics (distance of the centroid to it).
-    pub target: Vec2,
+    /// The goal, for metrics (distance of the centroid to it), possibly moving.
+    pub target: Motion,
 }
 
 impl Problem {
@@ -55,7 +57,7 @@ impl Problem {
         field: Field,
         drive: Drive,
         formation: Formation,
-        target: Vec2,
+        target: impl Into<Motion>,
     ) -> Result<Self, ProblemError> {
         if robots.is_empty() {
             return Err(ProblemError::NoRobots);
@@ -72,6 +74,12 @@ impl Problem {
                     expected: "a positive finite number",
                 });
             }
+            r.model.check().map_err(|(name, value, expected)| ProblemError::RobotParameter {
+                robot: k,
+                name,
+                value,
+                expected,
+            })?;
             if !(r.damping.is_finite() && r.damping >= 0.0) {
                 return Err(ProblemError::RobotParameter {
                     robot: k,
@@ -81,7 +89,7 @@ impl Problem {
                 });
             }
         }
-        Ok(Self { robots, field, drive, formation, target })
+        Ok(Self { robots, field, drive, formation, target: target.into() })
     }
 
     /// Number of robots.
@@ -89,14 +97,31 @@ impl Problem {
         self.robots.len()
     }
 
-    /// The command `u` of a robot at `q`: the drive applied to the field there.
+    /// The command `u` of a robot at `q` moving at `v`, at `at`: the drive applied to the field
+    /// as it is then.
     #[inline]
-    pub fn command(&self, q: Vec2) -> Vec2 {
-        self.drive.command(&self.field, q)
+    pub fn command(&self, q: Vec2, v: Vec2, at: Instant) -> Vec2 {
+        self.drive.command_at(&self.field, q, v, at)
     }
 
-    /// The potential at `q`.
+    /// The potential at `q` at t = 0.
     pub fn potential(&self, q: Vec2) -> f64 {
         self.field.value(q)
+    }
+
+    /// Every time a step must end at: the kinks of the constraint schedules, of the target's
+    /// motion and of the obstacles' motions (sorted, each once).
+    pub fn kinks(&self) -> Vec<f64> {
+        let mut k: Vec<f64> = self.formation.kinks().to_vec();
+        k.extend(self.target.kinks());
+        k.extend(self.field.kinks());
+        k.sort_by(f64::total_cmp);
+        k.dedup();
+        k
+    }
+
+    /// Whether some robot has a heading (a unicycle): the trajectory then has heading columns.
+    pub fn has_headings(&self) -> bool {
+        self.robots.iter().any(|r| r.model.has_heading())
     }
 }

@@ -10,6 +10,7 @@ use crate::integrate::{Integrator, Stepper};
 use crate::method::{Method, MethodError, RobotInit, RobotKinematics};
 use crate::metrics::{Metrics, MetricsAccumulator, Sample};
 use crate::problem::Problem;
+use crate::robot::RobotModel;
 use crate::time::Instant;
 use crate::Vec2;
 
@@ -168,7 +169,7 @@ impl Simulation {
             .map_err(|e| fail(SimCause::Method(e)))?;
         Ok(Self {
             stepper: Stepper::new(cfg.integrator, x.len()),
-            grid: cfg.grid(problem.formation.kinks()),
+            grid: cfg.grid(&problem.kinks()),
             probe: Probe::new(&problem),
             problem,
             method,
@@ -203,7 +204,7 @@ impl Simulation {
 
     /// Steps planned, including the extra boundaries at schedule kinks inside the span.
     pub fn planned_steps(&self) -> usize {
-        self.cfg.grid(self.problem.formation.kinks()).planned_steps()
+        self.cfg.grid(&self.problem.kinks()).planned_steps()
     }
 
     /// Measures the current state.
@@ -278,8 +279,10 @@ pub fn check_slice(robot: usize, slice: &[f64], limit: f64) -> Result<(), SimCau
     Ok(())
 }
 
-/// Measures an instant from the robots' kinematics: formation error, residual, centroid
-/// distance, clearance (a collision is an error). Keeps its own scratch.
+/// Measures an instant from the robots' kinematics: formation error, residual, the centroid's
+/// distance to the target where it is then, clearance to the obstacles where they are then (a
+/// collision is an error), and how far wheel limits hold offset unicycles back. Keeps its own
+/// scratch.
 #[derive(Debug, Clone)]
 pub struct Probe {
     q: Vec<Vec2>,
@@ -302,14 +305,22 @@ impl Probe {
     ) -> Result<Sample, SimCause> {
         let mut centroid = Vec2::zeros();
         let mut clearance: Option<f64> = None;
+        let mut saturation: Option<f64> = None;
         for (r, k) in kin.iter().enumerate() {
             self.q[r] = k.position;
             centroid += k.position;
-            if let Some(c) = p.field.clearance(k.position) {
+            if let Some(c) = p.field.clearance_at(k.position, at) {
                 if c <= 0.0 {
                     return Err(SimCause::Collision { robot: r, clearance: c });
                 }
                 clearance = Some(clearance.map_or(c, |x| x.min(c)));
+            }
+            if let (RobotModel::OffsetUnicycle(u), Some(phi)) = (&p.robots[r].model, k.heading) {
+                if u.max_speed.is_some() || u.max_turn_rate.is_some() {
+                    let w = u.command(phi, k.velocity);
+                    let short = (k.velocity - u.achieved_velocity(phi, k.velocity, &w)).norm();
+                    saturation = Some(saturation.map_or(short, |x| x.max(short)));
+                }
             }
         }
         centroid /= kin.len() as f64;
@@ -318,9 +329,10 @@ impl Probe {
             t: at.t,
             formation_error: p.formation.formation_error(&self.q, at),
             residual: self.c.iter().fold(0.0, |acc, c| acc + c * c).sqrt(),
-            centroid_distance: (centroid - p.target).norm(),
+            centroid_distance: (centroid - p.target.position(at)).norm(),
             clearance,
             rcond,
+            saturation,
         })
     }
 }

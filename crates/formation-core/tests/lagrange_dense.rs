@@ -18,7 +18,7 @@ fn dense(p: &Problem, at: Instant, x: &[f64]) -> Option<(Vec<f64>, f64)> {
     let (n, m, cols) = (p.n(), p.formation.len(), 2 * p.n());
     let q: Vec<Vec2> = (0..n).map(|r| Vec2::new(x[4 * r], x[4 * r + 1])).collect();
     let v: Vec<Vec2> = (0..n).map(|r| Vec2::new(x[4 * r + 2], x[4 * r + 3])).collect();
-    let f: Vec<Vec2> = (0..n).map(|r| p.command(q[r]) - v[r] * p.robots[r].damping).collect();
+    let f: Vec<Vec2> = (0..n).map(|r| p.command(q[r], v[r], at) - v[r] * p.robots[r].damping).collect();
     let (mut jac, mut jdot, mut c) = (vec![0.0; m * cols], vec![0.0; m * cols], vec![0.0; m]);
     p.formation.jacobian(&q, &mut jac);
     p.formation.jacobian_dot(&v, &mut jdot);

@@ -1,5 +1,7 @@
 //! The step loop never touches the heap: a counting global allocator sees zero allocations
-//! while every method (split and centralized form) integrates chapter 7 case 1.
+//! while every method (split and centralized form) integrates chapter 7 case 1, and chapter 7
+//! case 1 on the move (a target on waypoints, Ge and Cui's (3.5), a moving obstacle, two offset
+//! unicycles with wheel limits).
 
 #[path = "common/case1.rs"]
 mod case1;
@@ -39,19 +41,22 @@ static GLOBAL: Counting = Counting;
 fn stepping_and_sampling_do_not_allocate() {
     // One test function: the counter is global.
     COUNTED.with(|c| c.set(true));
-    for kind in [MethodKind::Lagrange, MethodKind::Penalty, MethodKind::Projection] {
-        for split in [true, false] {
-            let (p, init) = case1::problem();
-            let m = case1::method(&p, kind, split);
-            let mut sim = Simulation::new(p, m, &init, case1::config()).unwrap();
-            let n = allocations_in_500_steps(&mut sim);
-            assert_eq!(
-                n,
-                0,
-                "{} ({}) allocated {n} times in 500 steps",
-                kind.name(),
-                if split { "split" } else { "centralized" }
-            );
+    for moving in [false, true] {
+        for kind in [MethodKind::Lagrange, MethodKind::Penalty, MethodKind::Projection] {
+            for split in [true, false] {
+                let (p, init) = if moving { case1::moving_problem() } else { case1::problem() };
+                let m = case1::method(&p, kind, split);
+                let mut sim = Simulation::new(p, m, &init, case1::config()).unwrap();
+                let n = allocations_in_500_steps(&mut sim);
+                assert_eq!(
+                    n,
+                    0,
+                    "{} ({}{}) allocated {n} times in 500 steps",
+                    kind.name(),
+                    if split { "split" } else { "centralized" },
+                    if moving { ", on the move" } else { "" }
+                );
+            }
         }
     }
     method_iii_auto_choice_does_not_allocate_while_it_keeps_its_choice();

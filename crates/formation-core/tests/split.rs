@@ -1,12 +1,15 @@
 //! The split form of every method, composed in one process, equals its centralized matrix form
 //! to 1e-12 (relative to the largest component) at random states, with constant and
-//! time-varying lengths.
+//! time-varying lengths, and on the move (a moving target with (3.5), a moving obstacle, offset
+//! unicycles with wheel limits).
 
+#[path = "common/case1.rs"]
+mod case1;
 mod common;
 
 use formation_core::method::{
-    Composed, Independent, Lagrange, LagrangeParams, Method, MethodError, Penalty, PenaltyParams, Projection,
-    ProjectionParams,
+    Composed, Independent, Lagrange, LagrangeParams, Method, MethodError, MethodKind, Penalty, PenaltyParams,
+    Projection, ProjectionParams,
 };
 use formation_core::problem::Problem;
 use formation_core::{Instant, Vec2};
@@ -109,5 +112,33 @@ proptest! {
         }
         c.init_state(&p, Instant::at(t), &init, &mut x).unwrap();
         compare(&mut c, &mut s, &p, Instant { t, step_start: t }, &x, 5e-2)?;
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+
+    /// Chapter 7 case 1 on the move, at random states near the start and random instants (the
+    /// stage at a waypoint's kink included, on the branch of its step).
+    #[test]
+    fn every_method_split_equals_centralized_on_the_move(
+        dq in prop::collection::vec((-0.3..0.3f64, -0.3..0.3f64, -2.0..2.0f64, -2.0..2.0f64, -3.0..3.0f64), 3),
+        t in 0.0..20.0f64, at_kink in any::<bool>(), kind in 0usize..3,
+    ) {
+        let (p, init) = case1::moving_problem();
+        let kind = [MethodKind::Lagrange, MethodKind::Penalty, MethodKind::Projection][kind];
+        let mut c = case1::method(&p, kind, false);
+        let mut s = case1::method(&p, kind, true);
+        let mut x = vec![0.0; c.state_len()];
+        let mut init = init.clone();
+        for (i, d) in init.iter_mut().zip(&dq) {
+            i.position += Vec2::new(d.0, d.1);
+            i.velocity = Vec2::new(d.2, d.3);
+            i.heading = d.4;
+        }
+        // The kink at 8.2505 s, evaluated as the last stage of the step that ends there.
+        let at = if at_kink { Instant { t: 8.2505, step_start: 8.2495 } } else { Instant::at(t) };
+        c.init_state(&p, at, &init, &mut x).unwrap();
+        compare(c.as_mut(), s.as_mut(), &p, at, &x, 5e-2)?;
     }
 }

@@ -82,8 +82,9 @@ pub struct RecMsg {
     pub len: u32,
     /// Time after the step.
     pub t: f64,
-    /// The robot's state slice (its first `len` entries).
-    pub state: [f64; 4],
+    /// The robot's state slice (its first `len` entries): 4 for a point mass, 5 for an offset
+    /// unicycle (`formation_core::robot::MAX_STATE_LEN`), one spare.
+    pub state: [f64; 6],
 }
 
 /// Capacity of a [`Blob`].

@@ -291,8 +291,8 @@ impl<'a> Agent<'a> {
     }
 
     fn record(&mut self, topics: &Topics, step: u64, t: f64) -> Result<(), Stop> {
-        let mut state = [0.0; 4];
-        let len = self.local.len().min(4);
+        let mut state = [0.0; 6];
+        let len = self.local.len().min(6);
         state[..len].copy_from_slice(&self.local[..len]);
         let msg = RecMsg { run_tag: self.tag, step, robot: self.robot as u32, len: len as u32, t, state };
         topics.rec.publish(&msg).map_err(|e| Stop::Peer(e.to_string()))?;

@@ -251,7 +251,7 @@ fn collect_hellos(
 }
 
 /// The records received so far of one step: its time and each robot's state slice.
-type PendingStep = (f64, Vec<Option<[f64; 4]>>);
+type PendingStep = (f64, Vec<Option<[f64; 6]>>);
 
 /// Step records per robot, turned into samples and trajectory rows in step order.
 struct Book<'a> {

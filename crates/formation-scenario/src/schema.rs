@@ -66,12 +66,19 @@ fn default_integrator() -> String {
     "dp5".into()
 }
 
-/// `[target]`
+/// `[target]`: `position` (fixed, or the start of `velocity`) or `waypoints`.
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct TargetCfg {
-    /// Goal position.
-    pub position: [f64; 2],
+    /// Goal position (with `velocity`: its position at t = 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub position: Option<[f64; 2]>,
+    /// Constant velocity from `position`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub velocity: Option<[f64; 2]>,
+    /// `[t, x, y]` points of a piecewise-linear path (instead of `position`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub waypoints: Option<Vec<[f64; 3]>>,
     /// Centroid distance that counts as reached.
     #[serde(default = "default_tolerance")]
     pub tolerance: f64,
@@ -89,24 +96,39 @@ pub struct FieldCfg {
     pub terms: Vec<TermCfg>,
 }
 
-/// A disc obstacle.
-#[derive(Debug, Clone, Copy, Deserialize, Serialize)]
+/// A disc obstacle: `center` (fixed, or the start of `velocity`) or `waypoints`.
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct DiscCfg {
-    /// Centre.
-    pub center: [f64; 2],
+    /// Centre (with `velocity`: at t = 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub center: Option<[f64; 2]>,
     /// Radius.
     pub radius: f64,
+    /// Constant velocity of the centre.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub velocity: Option<[f64; 2]>,
+    /// `[t, x, y]` path of the centre (instead of `center`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub waypoints: Option<Vec<[f64; 3]>>,
 }
 
-/// An axis-aligned rectangle obstacle.
-#[derive(Debug, Clone, Copy, Deserialize, Serialize)]
+/// An axis-aligned rectangle obstacle: `center` (fixed, or the start of `velocity`) or
+/// `waypoints`.
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RectCfg {
-    /// Centre.
-    pub center: [f64; 2],
+    /// Centre (with `velocity`: at t = 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub center: Option<[f64; 2]>,
     /// Width (x) and height (y).
     pub size: [f64; 2],
+    /// Constant velocity of the centre.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub velocity: Option<[f64; 2]>,
+    /// `[t, x, y]` path of the centre (instead of `center`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub waypoints: Option<Vec<[f64; 3]>>,
 }
 
 /// One `[[field.terms]]` entry, by `kind`.
@@ -156,6 +178,17 @@ pub enum TermCfg {
         /// A rectangle obstacle.
         rect: Option<RectCfg>,
     },
+    /// (3.5) Ge and Cui's attraction with the relative velocity, for a moving target.
+    Velocity {
+        /// α_p
+        alpha_p: f64,
+        /// m
+        m: f64,
+        /// α_v
+        alpha_v: f64,
+        /// n
+        n: f64,
+    },
     /// (4.17) Rimon–Koditschek navigation function of a sphere world.
     Navigation {
         /// κ
@@ -192,12 +225,21 @@ pub struct RobotDefaults {
     pub mass: Option<f64>,
     /// Damping k.
     pub damping: Option<f64>,
-    /// point_dynamic, point_kinematic, unicycle.
+    /// point_dynamic, point_kinematic, unicycle, offset_unicycle.
     pub model: Option<String>,
     /// Unicycle forward gain.
     pub k_p: Option<f64>,
     /// Unicycle heading gain.
     pub k_phi: Option<f64>,
+    /// Offset unicycle: distance L of the controlled point ahead of the axle.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub offset: Option<f64>,
+    /// Offset unicycle: largest forward speed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_speed: Option<f64>,
+    /// Offset unicycle: largest turn rate.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_turn_rate: Option<f64>,
 }
 
 /// `[[robots]]`
@@ -224,6 +266,15 @@ pub struct RobotCfg {
     pub k_p: Option<f64>,
     /// Unicycle heading gain.
     pub k_phi: Option<f64>,
+    /// Offset unicycle: distance L of the controlled point ahead of the axle (else `[defaults]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub offset: Option<f64>,
+    /// Offset unicycle: largest forward speed (else `[defaults]`, else unlimited).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_speed: Option<f64>,
+    /// Offset unicycle: largest turn rate (else `[defaults]`, else unlimited).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_turn_rate: Option<f64>,
 }
 
 /// `[formation]`

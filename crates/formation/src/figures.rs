@@ -34,7 +34,7 @@ pub fn obstacles(sc: &Scenario) -> (Vec<Obstacle>, Option<([f64; 2], f64)>) {
                 let c = nf.workspace_center();
                 disc = Some(([c.x, c.y], nf.workspace_radius()));
             }
-            Term::Attraction(_) | Term::Composite(_) => {}
+            Term::Attraction(_) | Term::Composite(_) | Term::Velocity(_) => {}
         }
     }
     (obs, disc)
@@ -55,7 +55,7 @@ pub fn bounds(sc: &Scenario, trajectories: &[&Trajectory]) -> ([f64; 2], [f64; 2
             hi[k] = hi[k].max(p[k] + pad);
         }
     };
-    let t = sc.problem.target;
+    let t = sc.problem.target.start();
     add([t.x, t.y], 0.0);
     for o in &obs {
         match *o {
@@ -107,7 +107,7 @@ pub fn workspace_figure(sc: &Scenario, tr: &Trajectory, title: &str, out_stem: &
         (0..5).map(|s| s * (rows - 1) / 4).map(|i| tr.pos.iter().map(|p| p[i]).collect()).collect()
     };
     let edges: Vec<(usize, usize)> = sc.problem.formation.edges().iter().map(|e| (e.i, e.j)).collect();
-    let t = sc.problem.target;
+    let t = sc.problem.target.start();
     plot::workspace(
         &WorkspacePlot {
             title,

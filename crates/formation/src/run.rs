@@ -6,7 +6,6 @@ use std::time::{Duration, Instant as Clock};
 use anyhow::{bail, Context, Result};
 use formation_core::integrate::Integrator;
 use formation_core::method::MethodKind;
-use formation_core::robot::RobotModel;
 use formation_core::sim::{Outcome, Simulation};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
@@ -81,8 +80,7 @@ pub fn execute(opts: &RunOptions) -> Result<RunResult> {
     let out_dir = opts.out.clone().unwrap_or_else(|| default_out_dir(sc.name(), kind.name()));
     std::fs::create_dir_all(&out_dir)
         .with_context(|| format!("cannot create the output folder {}", out_dir.display()))?;
-    let headings = sc.problem.robots.iter().any(|r| matches!(r.model, RobotModel::UnicycleKinematic { .. }));
-    let mut traj = TrajectoryWriter::create(&out_dir, &sc.names, headings)?;
+    let mut traj = TrajectoryWriter::for_problem(&out_dir, &sc.names, &sc.problem)?;
 
     let mut sim = Simulation::new(sc.problem.clone(), method, &sc.init, sc.sim)
         .map_err(|e| anyhow::anyhow!("{}: cannot start: {e}", sc.path.display()))?;

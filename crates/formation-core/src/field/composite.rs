@@ -1,7 +1,9 @@
 //! The composite quadratic/linear ("conic beyond s") attractive potential (3.4).
 
-use super::error::{finite_point, positive, FieldError};
-use super::Potential;
+use super::error::{finite_point, positive, valid_motion, FieldError};
+use super::{Potential, T0};
+use crate::motion::Motion;
+use crate::time::Instant;
 use crate::{Mat2, Vec2};
 
 /// Relative tolerance within which ξ and k count as equal for the continuity test of (3.4).
@@ -17,7 +19,7 @@ const CONTINUITY_RTOL: f64 = 1e-12;
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(try_from = "Spec", into = "Spec")]
 pub struct CompositeAttraction {
-    target: Vec2,
+    target: Motion,
     xi: f64,
     k: f64,
     s: f64,
@@ -38,12 +40,49 @@ impl CompositeAttraction {
         if !allow_discontinuity && (xi - k).abs() > CONTINUITY_RTOL * xi.max(k) {
             return Err(FieldError::Discontinuous { xi, k });
         }
-        Ok(Self { target, xi, k, s, allow_discontinuity })
+        Ok(Self { target: Motion::Fixed(target), xi, k, s, allow_discontinuity })
     }
 
-    /// The target q_tar of (3.4).
+    /// The same potential about a moving target.
+    ///
+    /// # Errors
+    /// [`FieldError::Motion`] if the motion is invalid.
+    pub fn moving(self, target: Motion) -> Result<Self, FieldError> {
+        valid_motion("target", &target)?;
+        Ok(Self { target, ..self })
+    }
+
+    /// The target q_tar of (3.4) at t = 0.
     pub fn target(&self) -> Vec2 {
-        self.target
+        self.target.start()
+    }
+
+    /// The target's motion.
+    pub fn target_motion(&self) -> &Motion {
+        &self.target
+    }
+
+    /// U at `at` (the target where it is then).
+    #[inline]
+    pub fn value_at(&self, q: Vec2, at: Instant) -> f64 {
+        let d = (q - self.target.position(at)).norm();
+        if d < self.s {
+            self.xi * d * d
+        } else {
+            2.0 * self.k * self.s * d - self.k * self.s * self.s
+        }
+    }
+
+    /// ∇U at `at`: 2 ξ (q − q_tar) inside, 2 k s e outside.
+    #[inline]
+    pub fn gradient_at(&self, q: Vec2, at: Instant) -> Vec2 {
+        let dv = q - self.target.position(at);
+        let d = dv.norm();
+        if d < self.s {
+            dv * (2.0 * self.xi)
+        } else {
+            dv * (2.0 * self.k * self.s / d)
+        }
     }
 
     /// The quadratic gain ξ of (3.4).
@@ -70,28 +109,17 @@ impl CompositeAttraction {
 impl Potential for CompositeAttraction {
     /// U of (3.4).
     fn value(&self, q: Vec2) -> f64 {
-        let d = (q - self.target).norm();
-        if d < self.s {
-            self.xi * d * d
-        } else {
-            2.0 * self.k * self.s * d - self.k * self.s * self.s
-        }
+        self.value_at(q, T0)
     }
 
     /// ∇U of (3.4): 2 ξ (q − q_tar) inside, 2 k s e outside.
     fn gradient(&self, q: Vec2) -> Vec2 {
-        let dv = q - self.target;
-        let d = dv.norm();
-        if d < self.s {
-            dv * (2.0 * self.xi)
-        } else {
-            dv * (2.0 * self.k * self.s / d)
-        }
+        self.gradient_at(q, T0)
     }
 
     /// ∇²U of (3.4): 2 ξ I inside, 2 k s (I − e eᵀ)/d outside.
     fn hessian(&self, q: Vec2) -> Mat2 {
-        let dv = q - self.target;
+        let dv = q - self.target();
         let d = dv.norm();
         if d < self.s {
             Mat2::identity() * (2.0 * self.xi)
@@ -106,7 +134,7 @@ impl Potential for CompositeAttraction {
 #[derive(serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 struct Spec {
-    target: [f64; 2],
+    target: Motion,
     xi: f64,
     k: f64,
     s: f64,
@@ -117,12 +145,12 @@ struct Spec {
 impl TryFrom<Spec> for CompositeAttraction {
     type Error = FieldError;
     fn try_from(s: Spec) -> Result<Self, FieldError> {
-        Self::new(Vec2::from(s.target), s.xi, s.k, s.s, s.allow_discontinuity)
+        Self::new(s.target.start(), s.xi, s.k, s.s, s.allow_discontinuity)?.moving(s.target)
     }
 }
 
 impl From<CompositeAttraction> for Spec {
     fn from(p: CompositeAttraction) -> Self {
-        Spec { target: p.target.into(), xi: p.xi, k: p.k, s: p.s, allow_discontinuity: p.allow_discontinuity }
+        Spec { target: p.target, xi: p.xi, k: p.k, s: p.s, allow_discontinuity: p.allow_discontinuity }
     }
 }

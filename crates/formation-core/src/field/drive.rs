@@ -2,7 +2,8 @@
 //! App. A.2; THESIS_NOTES item 16).
 
 use super::error::{positive, FieldError};
-use super::Potential;
+use super::{Field, Potential};
+use crate::time::Instant;
 use crate::Vec2;
 
 /// Fewest search directions accepted by [`Drive::Search`] (App. A.2): 3 equally spaced directions are the
@@ -73,13 +74,40 @@ impl Drive {
         }
     }
 
-    /// The command u at q in the field. Never panics: if ∇U(q) (Raw, Unit) or U(q) (Search) is
-    /// not finite, the result is not finite either (NaN), for the caller to report.
+    /// The command u at q in a static potential. Never panics: if ∇U(q) (Raw, Unit) or U(q)
+    /// (Search) is not finite, the result is not finite either (NaN), for the caller to report.
     pub fn command<P: Potential + ?Sized>(&self, field: &P, q: Vec2) -> Vec2 {
         match *self {
-            Drive::Raw { k_f } => field.gradient(q) * -k_f,
+            Drive::Search { k_f, angles, step } => search(|p| field.value(p), q, k_f, angles, step),
+            _ => self.from_gradient(field.gradient(q)),
+        }
+    }
+
+    /// The command u of a robot at q moving at v, at `at`: the field as it is then, and Ge and
+    /// Cui's u = −k_f (∇_q U + ∇_v U) with the velocity gradient of (3.5) (Raw; Unit normalizes
+    /// the sum). The A.2 search probes positions only, so it ignores ∇_v U (validation refuses
+    /// the combination).
+    #[inline]
+    pub fn command_at(&self, field: &Field, q: Vec2, v: Vec2, at: Instant) -> Vec2 {
+        match *self {
+            Drive::Search { k_f, angles, step } => search(|p| field.value_at(p, v, at), q, k_f, angles, step),
+            _ => {
+                let mut g = field.gradient_at(q, at);
+                if let Some(gv) = field.velocity_gradient_at(v, at) {
+                    g += gv;
+                }
+                self.from_gradient(g)
+            }
+        }
+    }
+
+    /// u from the gradient g: −k_f g (Raw) or −k_f g/√(‖g‖² + ε²) (Unit); Search is not a
+    /// gradient law (0).
+    #[inline]
+    fn from_gradient(&self, g: Vec2) -> Vec2 {
+        match *self {
+            Drive::Raw { k_f } => g * -k_f,
             Drive::Unit { k_f, epsilon } => {
-                let g = field.gradient(q);
                 if !(g.x.is_finite() && g.y.is_finite()) {
                     return Vec2::repeat(f64::NAN);
                 }
@@ -92,14 +120,14 @@ impl Drive {
                 };
                 g * (-k_f / norm)
             }
-            Drive::Search { k_f, angles, step } => search(field, q, k_f, angles, step),
+            Drive::Search { .. } => Vec2::zeros(),
         }
     }
 }
 
-/// The A.2 direction search (see [`Drive::Search`]).
-fn search<P: Potential + ?Sized>(field: &P, q: Vec2, k_f: f64, angles: u32, step: f64) -> Vec2 {
-    let u0 = field.value(q);
+/// The A.2 direction search (see [`Drive::Search`]) over the potential `value`.
+fn search(value: impl Fn(Vec2) -> f64, q: Vec2, k_f: f64, angles: u32, step: f64) -> Vec2 {
+    let u0 = value(q);
     if !u0.is_finite() {
         return Vec2::repeat(f64::NAN);
     }
@@ -109,7 +137,7 @@ fn search<P: Potential + ?Sized>(field: &P, q: Vec2, k_f: f64, angles: u32, step
     for i in 0..angles {
         let theta = std::f64::consts::TAU * f64::from(i) / n;
         let dir = Vec2::new(theta.cos(), theta.sin());
-        let check = field.value(q + dir * step) - u0;
+        let check = value(q + dir * step) - u0;
         if check < best {
             best = check;
             best_dir = dir;

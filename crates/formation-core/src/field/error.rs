@@ -99,6 +99,15 @@ pub enum FieldError {
         /// Signed distance from the target to the obstacle surface.
         clearance: f64,
     },
+    /// The motion of a target or an obstacle is invalid (non-finite, waypoint times not
+    /// increasing, no waypoints).
+    #[error("the motion of {what} is invalid: {source}")]
+    Motion {
+        /// Whose motion (`"target"`, `"obstacle 1"`, …).
+        what: String,
+        /// Why.
+        source: crate::motion::MotionError,
+    },
     /// The A.2 search drive needs at least `min` directions (3 equally spaced directions are
     /// the fewest that positively span the plane).
     #[error("search drive: angles = {value} must be >= {min}")]
@@ -108,6 +117,11 @@ pub enum FieldError {
         /// The smallest admissible number.
         min: u32,
     },
+}
+
+/// Returns `Err(Motion)` unless the motion of `what` is valid.
+pub(crate) fn valid_motion(what: &str, m: &crate::motion::Motion) -> Result<(), FieldError> {
+    m.validate().map_err(|source| FieldError::Motion { what: what.to_string(), source })
 }
 
 /// Returns `Err(NonFinite)` unless `value` is finite.

@@ -1,7 +1,9 @@
 //! Ge and Cui's repulsive potential with the distance-to-target factor (3.14).
 
-use super::error::{finite_point, positive, FieldError};
-use super::{firas, radial, Potential, Shape};
+use super::error::{finite_point, positive, valid_motion, FieldError};
+use super::{firas, radial, Potential, Shape, T0};
+use crate::motion::Motion;
+use crate::time::Instant;
 use crate::{Mat2, Vec2};
 
 /// Ge–Cui repulsive potential (3.14), ρ = ρ_RO the signed distance to the obstacle surface and
@@ -13,13 +15,19 @@ use crate::{Mat2, Vec2};
 ///
 /// Same convention as [`Firas`](super::Firas) inside the obstacle (ρ ≤ 0): value
 /// `f64::INFINITY`, gradient and Hessian NaN; collisions are detected through the clearance.
+///
+/// The obstacle and the target may move ([`GeCui::moving`]); the [`Potential`] implementation is
+/// the field at t = 0, the `*_at` methods at any instant.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(try_from = "Spec", into = "Spec")]
 pub struct GeCui {
+    /// The shape at t = 0.
     shape: Shape,
+    /// Its centre's motion.
+    motion: Motion,
     eta: f64,
     rho0: f64,
-    target: Vec2,
+    target: Motion,
     n: f64,
 }
 
@@ -40,12 +48,80 @@ impl GeCui {
         if clearance <= 0.0 {
             return Err(FieldError::TargetInObstacle { index: 0, target: target.into(), clearance });
         }
-        Ok(Self { shape, eta, rho0, target, n })
+        Ok(Self { motion: Motion::Fixed(shape.center()), shape, eta, rho0, target: Motion::Fixed(target), n })
     }
 
-    /// The obstacle shape of (3.14).
+    /// The same potential with the obstacle's centre moving along `obstacle` (the shape's
+    /// centre becomes its start) and the target along `target`. The target must be outside the
+    /// obstacle at t = 0; along the motion the caller checks it.
+    ///
+    /// # Errors
+    /// [`FieldError::Motion`] if a motion is invalid; [`FieldError::TargetInObstacle`] (index 0)
+    /// if the target starts inside the obstacle.
+    pub fn moving(self, obstacle: Motion, target: Motion) -> Result<Self, FieldError> {
+        valid_motion("obstacle", &obstacle)?;
+        valid_motion("target", &target)?;
+        let shape = self.shape.with_center(obstacle.start());
+        let start = target.start();
+        let clearance = shape.distance(start);
+        if clearance <= 0.0 {
+            return Err(FieldError::TargetInObstacle { index: 0, target: start.into(), clearance });
+        }
+        Ok(Self { shape, motion: obstacle, target, ..self })
+    }
+
+    /// The obstacle shape of (3.14) at t = 0.
     pub fn shape(&self) -> &Shape {
         &self.shape
+    }
+
+    /// The obstacle's centre's motion.
+    pub fn motion(&self) -> &Motion {
+        &self.motion
+    }
+
+    /// The target's motion.
+    pub fn target_motion(&self) -> &Motion {
+        &self.target
+    }
+
+    /// The obstacle where it is at `at`.
+    #[inline]
+    pub fn shape_at(&self, at: Instant) -> Shape {
+        self.shape.with_center(self.motion.position(at))
+    }
+
+    /// U at `at`; `f64::INFINITY` inside the obstacle.
+    pub fn value_at(&self, q: Vec2, at: Instant) -> f64 {
+        let rho = self.shape_at(at).distance(q);
+        if rho.is_nan() {
+            return f64::NAN;
+        }
+        if rho <= 0.0 {
+            return f64::INFINITY;
+        }
+        match firas::profile(rho, self.rho0) {
+            None => 0.0,
+            Some((f, _, _)) => self.eta * f * radial::value(q - self.target.position(at), self.n),
+        }
+    }
+
+    /// ∇U at `at`; NaN inside the obstacle.
+    pub fn gradient_at(&self, q: Vec2, at: Instant) -> Vec2 {
+        let shape = self.shape_at(at);
+        let rho = shape.distance(q);
+        if rho.is_nan() || rho <= 0.0 {
+            return Vec2::repeat(f64::NAN);
+        }
+        match firas::profile(rho, self.rho0) {
+            None => Vec2::zeros(),
+            Some((f, f1, _)) => {
+                let d = q - self.target.position(at);
+                let g = radial::value(d, self.n);
+                let gg = radial::gradient(d, self.n);
+                (shape.distance_gradient(q) * (f1 * g) + gg * f) * self.eta
+            }
+        }
     }
 
     /// The gain η of (3.14).
@@ -58,9 +134,9 @@ impl GeCui {
         self.rho0
     }
 
-    /// The target q_tar of (3.14).
+    /// The target q_tar of (3.14) at t = 0.
     pub fn target(&self) -> Vec2 {
-        self.target
+        self.target.start()
     }
 
     /// The exponent n of ρ_RT in (3.14).
@@ -72,34 +148,12 @@ impl GeCui {
 impl Potential for GeCui {
     /// U of (3.14); `f64::INFINITY` inside the obstacle.
     fn value(&self, q: Vec2) -> f64 {
-        let rho = self.shape.distance(q);
-        if rho.is_nan() {
-            return f64::NAN;
-        }
-        if rho <= 0.0 {
-            return f64::INFINITY;
-        }
-        match firas::profile(rho, self.rho0) {
-            None => 0.0,
-            Some((f, _, _)) => self.eta * f * radial::value(q - self.target, self.n),
-        }
+        self.value_at(q, T0)
     }
 
     /// ∇U of (3.14); NaN inside the obstacle.
     fn gradient(&self, q: Vec2) -> Vec2 {
-        let rho = self.shape.distance(q);
-        if rho.is_nan() || rho <= 0.0 {
-            return Vec2::repeat(f64::NAN);
-        }
-        match firas::profile(rho, self.rho0) {
-            None => Vec2::zeros(),
-            Some((f, f1, _)) => {
-                let d = q - self.target;
-                let g = radial::value(d, self.n);
-                let gg = radial::gradient(d, self.n);
-                (self.shape.distance_gradient(q) * (f1 * g) + gg * f) * self.eta
-            }
-        }
+        self.gradient_at(q, T0)
     }
 
     /// ∇²U of (3.14); NaN inside the obstacle.
@@ -111,7 +165,7 @@ impl Potential for GeCui {
         match firas::profile(rho, self.rho0) {
             None => Mat2::zeros(),
             Some((f, f1, f2)) => {
-                let d = q - self.target;
+                let d = q - self.target();
                 let g = radial::value(d, self.n);
                 let gg = radial::gradient(d, self.n);
                 let hg = radial::hessian(d, self.n);
@@ -129,21 +183,25 @@ impl Potential for GeCui {
 #[serde(deny_unknown_fields)]
 struct Spec {
     shape: Shape,
+    #[serde(default)]
+    motion: Option<Motion>,
     eta: f64,
     rho0: f64,
-    target: [f64; 2],
+    target: Motion,
     n: f64,
 }
 
 impl TryFrom<Spec> for GeCui {
     type Error = FieldError;
     fn try_from(s: Spec) -> Result<Self, FieldError> {
-        Self::new(s.shape, s.eta, s.rho0, s.target.into(), s.n)
+        let g = Self::new(s.shape, s.eta, s.rho0, s.target.start(), s.n)?;
+        let obstacle = s.motion.unwrap_or(Motion::Fixed(s.shape.center()));
+        g.moving(obstacle, s.target)
     }
 }
 
 impl From<GeCui> for Spec {
     fn from(p: GeCui) -> Self {
-        Spec { shape: p.shape, eta: p.eta, rho0: p.rho0, target: p.target.into(), n: p.n }
+        Spec { shape: p.shape, motion: Some(p.motion), eta: p.eta, rho0: p.rho0, target: p.target, n: p.n }
     }
 }

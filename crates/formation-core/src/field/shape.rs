@@ -67,6 +67,22 @@ impl Shape {
         }
     }
 
+    /// The centre.
+    pub fn center(&self) -> Vec2 {
+        match *self {
+            Shape::Disc { center, .. } | Shape::Rect { center, .. } => center,
+        }
+    }
+
+    /// The same shape about another centre.
+    #[inline]
+    pub fn with_center(&self, c: Vec2) -> Shape {
+        match *self {
+            Shape::Disc { radius, .. } => Shape::Disc { center: c, radius },
+            Shape::Rect { half_extents, .. } => Shape::Rect { center: c, half_extents },
+        }
+    }
+
     /// Signed distance ρ_RO of (3.6) from q to the surface: > 0 outside, ≤ 0 inside.
     pub fn distance(&self, q: Vec2) -> f64 {
         match *self {

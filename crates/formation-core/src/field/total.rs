@@ -1,6 +1,7 @@
 //! The total potential field (3.1): the sum of its terms.
 
 use super::{Potential, Term};
+use crate::time::Instant;
 use crate::{Mat2, Vec2};
 
 /// The total potential U_Total = U_Att + U_Rep (3.1): the sum of its terms. The
@@ -41,6 +42,53 @@ impl Field {
                 None => true,
                 Some(c) => c > 0.0,
             }
+    }
+}
+
+/// The field at an instant: targets and obstacles where they are then, and (3.5)'s velocity.
+impl Field {
+    /// Σ U_i(q, v) at `at`.
+    pub fn value_at(&self, q: Vec2, v: Vec2, at: Instant) -> f64 {
+        self.terms.iter().map(|t| t.value_at(q, v, at)).sum()
+    }
+
+    /// Σ ∇_q U_i at `at`.
+    #[inline]
+    pub fn gradient_at(&self, q: Vec2, at: Instant) -> Vec2 {
+        self.terms.iter().fold(Vec2::zeros(), |acc, t| acc + t.gradient_at(q, at))
+    }
+
+    /// Σ ∇_v U_i at `at` over the velocity-dependent terms (3.5); `None` if there are none.
+    #[inline]
+    pub fn velocity_gradient_at(&self, v: Vec2, at: Instant) -> Option<Vec2> {
+        self.terms.iter().filter_map(|t| t.velocity_gradient_at(v, at)).reduce(|a, b| a + b)
+    }
+
+    /// Whether a term depends on the robot's velocity ((3.5)).
+    pub fn has_velocity_term(&self) -> bool {
+        self.terms.iter().any(|t| matches!(t, Term::Velocity(_)))
+    }
+
+    /// [`Field::clearance`] with the obstacles where they are at `at`.
+    pub fn clearance_at(&self, q: Vec2, at: Instant) -> Option<f64> {
+        let mut best: Option<f64> = None;
+        for c in self.terms.iter().filter_map(|t| t.clearance_at(q, at)) {
+            best = Some(match best {
+                Some(b) if b.is_nan() || b <= c => b,
+                _ => c,
+            });
+        }
+        best
+    }
+
+    /// Whether anything in the field moves.
+    pub fn moves(&self) -> bool {
+        self.terms.iter().any(|t| t.motions().iter().any(|m| !m.is_fixed()))
+    }
+
+    /// The kinks of every motion in the field (unsorted, possibly repeated).
+    pub fn kinks(&self) -> Vec<f64> {
+        self.terms.iter().flat_map(|t| t.motions().into_iter().flat_map(|m| m.kinks())).collect()
     }
 }
 

@@ -18,8 +18,8 @@
 use serde::{Deserialize, Serialize};
 
 use super::{
-    arr, finite, pos_vel, require_point_dynamic, v2, write_pos_vel, Downlink, Method, MethodError,
-    MethodKind, RobotInit, RobotKinematics, Split, Uplink,
+    arr, finite, v2, Downlink, Layout, Method, MethodError, MethodKind, RobotInit, RobotKinematics, Split,
+    Uplink,
 };
 use crate::formation::EdgeEval;
 use crate::linalg::SparseCholesky;
@@ -55,6 +55,7 @@ struct Shared {
 pub struct Lagrange {
     params: LagrangeParams,
     n: usize,
+    layout: Layout,
     // Centralized scratch: per robot.
     q: Vec<Vec2>,
     v: Vec<Vec2>,
@@ -83,7 +84,7 @@ impl Lagrange {
     /// Sets up Method I for `p`; checks parameters and robot models, and analyses the sparsity
     /// pattern of `J M⁻¹ Jᵀ`.
     pub fn new(p: &Problem, params: LagrangeParams) -> Result<Self, MethodError> {
-        require_point_dynamic(p, "lagrange")?;
+        let layout = Layout::new(p, "lagrange")?;
         for (name, v) in [("sigma", params.sigma), ("beta", params.beta)] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(MethodError::Parameter {
@@ -136,6 +137,7 @@ impl Lagrange {
         Ok(Self {
             params,
             n,
+            layout,
             q: vec![Vec2::zeros(); n],
             v: vec![Vec2::zeros(); n],
             f: vec![Vec2::zeros(); n],
@@ -180,11 +182,11 @@ impl Method for Lagrange {
     }
 
     fn state_len(&self) -> usize {
-        4 * self.n
+        self.layout.len()
     }
 
     fn slice(&self, robot: usize) -> std::ops::Range<usize> {
-        4 * robot..4 * robot + 4
+        self.layout.slice(robot)
     }
 
     fn init_state(
@@ -194,7 +196,7 @@ impl Method for Lagrange {
         init: &[RobotInit],
         x: &mut [f64],
     ) -> Result<(), MethodError> {
-        write_pos_vel(init, x);
+        self.layout.write_init(init, x);
         Ok(())
     }
 
@@ -204,8 +206,8 @@ impl Method for Lagrange {
     fn rhs(&mut self, p: &Problem, at: Instant, x: &[f64], dx: &mut [f64]) -> Result<(), MethodError> {
         let (sigma, beta) = (self.params.sigma, self.params.beta);
         for r in 0..self.n {
-            let (q, v) = pos_vel(x, r);
-            let u = finite(p.command(q), "potential gradient", r)?;
+            let (q, v) = self.layout.pos_vel(x, r);
+            let u = finite(p.command(q, v, at), "potential gradient", r)?;
             self.q[r] = q;
             self.v[r] = v;
             self.f[r] = u - v * p.robots[r].damping;
@@ -244,22 +246,20 @@ impl Method for Lagrange {
                 jtl += block(k, r, &self.q) * self.lam[k];
             }
             let acc = (self.f[r] - jtl) / p.robots[r].mass;
-            dx[4 * r..4 * r + 4].copy_from_slice(&[self.v[r].x, self.v[r].y, acc.x, acc.y]);
+            let slice = self.layout.slice(r);
+            p.robots[r].model.formation_rate(&x[slice.clone()], self.v[r], acc, &mut dx[slice]);
         }
         Ok(())
     }
 
     fn kinematics(
         &mut self,
-        _p: &Problem,
+        p: &Problem,
         _at: Instant,
         x: &[f64],
         out: &mut [RobotKinematics],
     ) -> Result<(), MethodError> {
-        for (r, o) in out.iter_mut().enumerate().take(self.n) {
-            let (q, v) = pos_vel(x, r);
-            *o = RobotKinematics { position: q, velocity: v, heading: None };
-        }
+        self.layout.kinematics(p, x, out);
         Ok(())
     }
 
@@ -273,10 +273,10 @@ impl Split for Lagrange {
         true
     }
 
-    fn uplink(&self, p: &Problem, robot: usize, _at: Instant, local: &[f64]) -> Result<Uplink, MethodError> {
+    fn uplink(&self, p: &Problem, robot: usize, at: Instant, local: &[f64]) -> Result<Uplink, MethodError> {
         let q = Vec2::new(local[0], local[1]);
         let v = Vec2::new(local[2], local[3]);
-        let u = finite(p.command(q), "potential gradient", robot)?;
+        let u = finite(p.command(q, v, at), "potential gradient", robot)?;
         let f = u - v * p.robots[robot].damping;
         Ok(Uplink { q: arr(q), a: arr(v), b: arr(f) })
     }
@@ -331,7 +331,8 @@ impl Split for Lagrange {
         let f = v2(up[robot].b);
         let g = v2(down.a);
         let acc = finite((f - g) / p.robots[robot].mass, "acceleration", robot)?;
-        rate[..4].copy_from_slice(&[local[2], local[3], acc.x, acc.y]);
+        let v = Vec2::new(local[2], local[3]);
+        p.robots[robot].model.formation_rate(local, v, acc, rate);
         Ok(())
     }
 }

@@ -5,10 +5,11 @@
 //! robot's process can own exactly its slice:
 //! - free groups ([`Unconstrained`]): each robot's model state (`[x, y]`, `[x, y, ẋ, ẏ]` or
 //!   `[x, y, φ]`);
-//! - Methods I and II: `[x, y, ẋ, ẏ]` per robot;
-//! - Method III: `[x, y, ẋ, ẏ]` per robot as well: the independent velocities `w` of the thesis
-//!   are the velocities of the independent coordinates, whichever they are, so the choice can
-//!   change during a run without remapping the state.
+//! - Methods I, II and III: `[x, y, ẋ, ẏ]` per point mass, `[x, y, ẋ, ẏ, φ]` per offset
+//!   unicycle (`(x, y)` its offset point, moved as a point mass; see
+//!   [`crate::robot::OffsetUnicycle`]). Method III stores the full velocity as well: the
+//!   independent velocities `w` of the thesis are the velocities of the independent coordinates,
+//!   whichever they are, so the choice can change during a run without remapping the state.
 //!
 //! Split form. One stage of a run is one exchange:
 //! 1. every robot computes its [`Uplink`] from its own slice (it evaluates its own potential
@@ -187,18 +188,74 @@ pub trait Split: Method {
     ) -> Result<(), MethodError>;
 }
 
-/// Writes the initial conditions as a `[x, y, ẋ, ẏ]`-per-robot state (Methods I, II and III).
-pub(crate) fn write_pos_vel(init: &[RobotInit], x: &mut [f64]) {
-    for (r, i) in init.iter().enumerate() {
-        x[4 * r..4 * r + 4].copy_from_slice(&[i.position.x, i.position.y, i.velocity.x, i.velocity.y]);
-    }
+/// Where each robot's slice lies in the state of a formation method (I, II, III): `[x, y, ẋ, ẏ]`
+/// for a point mass, `[x, y, ẋ, ẏ, φ]` for an offset unicycle, whose `(x, y)` is its offset
+/// point — the point the constraints hold and the method moves like a point mass.
+#[derive(Debug, Clone)]
+pub(crate) struct Layout {
+    offsets: Vec<usize>,
 }
 
-/// Reads robot `r`'s position and velocity from a `[x, y, ẋ, ẏ]`-per-robot state.
-#[inline]
-pub(crate) fn pos_vel(x: &[f64], r: usize) -> (Vec2, Vec2) {
-    let s = &x[4 * r..4 * r + 4];
-    (Vec2::new(s[0], s[1]), Vec2::new(s[2], s[3]))
+impl Layout {
+    /// The layout of `p`'s robots, or why `method` cannot move them.
+    pub fn new(p: &Problem, method: &'static str) -> Result<Self, MethodError> {
+        let mut offsets = Vec::with_capacity(p.n() + 1);
+        let mut o = 0;
+        for (k, r) in p.robots.iter().enumerate() {
+            if !r.model.is_dynamic() {
+                return Err(MethodError::Unsupported {
+                    method,
+                    reason: format!(
+                        "robot {k} ({}) uses {:?}; the constrained methods need point_dynamic or \
+                         offset_unicycle robots",
+                        r.name, r.model
+                    ),
+                });
+            }
+            offsets.push(o);
+            o += r.model.state_len();
+        }
+        offsets.push(o);
+        Ok(Self { offsets })
+    }
+
+    /// Length of the state.
+    pub fn len(&self) -> usize {
+        *self.offsets.last().unwrap_or(&0)
+    }
+
+    /// Robot `r`'s slice.
+    #[inline]
+    pub fn slice(&self, r: usize) -> std::ops::Range<usize> {
+        self.offsets[r]..self.offsets[r + 1]
+    }
+
+    /// Robot `r`'s position and velocity.
+    #[inline]
+    pub fn pos_vel(&self, x: &[f64], r: usize) -> (Vec2, Vec2) {
+        let o = self.offsets[r];
+        (Vec2::new(x[o], x[o + 1]), Vec2::new(x[o + 2], x[o + 3]))
+    }
+
+    /// Writes the initial conditions: position, velocity (and heading).
+    pub fn write_init(&self, init: &[RobotInit], x: &mut [f64]) {
+        for (r, i) in init.iter().enumerate() {
+            let s = &mut x[self.slice(r)];
+            s[..4].copy_from_slice(&[i.position.x, i.position.y, i.velocity.x, i.velocity.y]);
+            if let Some(phi) = s.get_mut(4) {
+                *phi = i.heading;
+            }
+        }
+    }
+
+    /// Every robot's position, stored velocity and heading.
+    pub fn kinematics(&self, p: &Problem, x: &[f64], out: &mut [RobotKinematics]) {
+        for (r, o) in out.iter_mut().enumerate().take(self.offsets.len() - 1) {
+            let (q, v) = self.pos_vel(x, r);
+            let heading = p.robots[r].model.heading(&x[self.slice(r)]);
+            *o = RobotKinematics { position: q, velocity: v, heading };
+        }
+    }
 }
 
 #[inline]
@@ -209,22 +266,6 @@ pub(crate) fn v2(a: [f64; 2]) -> Vec2 {
 #[inline]
 pub(crate) fn arr(v: Vec2) -> [f64; 2] {
     [v.x, v.y]
-}
-
-/// Checks that every robot uses the point-mass dynamic model the constrained methods assume.
-pub(crate) fn require_point_dynamic(p: &Problem, method: &'static str) -> Result<(), MethodError> {
-    for (k, r) in p.robots.iter().enumerate() {
-        if r.model != crate::robot::RobotModel::PointDynamic {
-            return Err(MethodError::Unsupported {
-                method,
-                reason: format!(
-                    "robot {k} ({}) uses {:?}; the constrained methods need point_dynamic robots",
-                    r.name, r.model
-                ),
-            });
-        }
-    }
-    Ok(())
 }
 
 /// Fails with `NonFinite` if `v` is not finite.

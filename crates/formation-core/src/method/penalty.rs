@@ -9,8 +9,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::{
-    finite, pos_vel, require_point_dynamic, v2, write_pos_vel, Downlink, Method, MethodError, MethodKind,
-    RobotInit, RobotKinematics, Split, Uplink,
+    finite, v2, Downlink, Layout, Method, MethodError, MethodKind, RobotInit, RobotKinematics, Split, Uplink,
 };
 use crate::problem::Problem;
 use crate::time::Instant;
@@ -30,6 +29,7 @@ pub struct PenaltyParams {
 pub struct Penalty {
     params: PenaltyParams,
     n: usize,
+    layout: Layout,
     q: Vec<Vec2>,
     v: Vec<Vec2>,
     /// `Jᵀ λ` per robot.
@@ -39,7 +39,7 @@ pub struct Penalty {
 impl Penalty {
     /// Sets up Method II for `p`; checks one gain per constraint.
     pub fn new(p: &Problem, params: PenaltyParams) -> Result<Self, MethodError> {
-        require_point_dynamic(p, "penalty")?;
+        let layout = Layout::new(p, "penalty")?;
         let m = p.formation.len();
         if m == 0 {
             return Err(MethodError::Unsupported {
@@ -72,6 +72,7 @@ impl Penalty {
         Ok(Self {
             params,
             n,
+            layout,
             q: vec![Vec2::zeros(); n],
             v: vec![Vec2::zeros(); n],
             jtl: vec![Vec2::zeros(); n],
@@ -85,11 +86,11 @@ impl Method for Penalty {
     }
 
     fn state_len(&self) -> usize {
-        4 * self.n
+        self.layout.len()
     }
 
     fn slice(&self, robot: usize) -> std::ops::Range<usize> {
-        4 * robot..4 * robot + 4
+        self.layout.slice(robot)
     }
 
     fn init_state(
@@ -99,7 +100,7 @@ impl Method for Penalty {
         init: &[RobotInit],
         x: &mut [f64],
     ) -> Result<(), MethodError> {
-        write_pos_vel(init, x);
+        self.layout.write_init(init, x);
         Ok(())
     }
 
@@ -107,7 +108,7 @@ impl Method for Penalty {
     /// `λ = K_s C + K_d (J q̇ + C_t)` edge by edge, then `M q̈ = u − K q̇ − Jᵀ λ` accumulated per edge.
     fn rhs(&mut self, p: &Problem, at: Instant, x: &[f64], dx: &mut [f64]) -> Result<(), MethodError> {
         for r in 0..self.n {
-            let (q, v) = pos_vel(x, r);
+            let (q, v) = self.layout.pos_vel(x, r);
             self.q[r] = q;
             self.v[r] = v;
             self.jtl[r] = Vec2::zeros();
@@ -123,25 +124,23 @@ impl Method for Penalty {
             self.jtl[e.j] -= jk * lam;
         }
         for r in 0..self.n {
-            let u = finite(p.command(self.q[r]), "potential gradient", r)?;
+            let u = finite(p.command(self.q[r], self.v[r], at), "potential gradient", r)?;
             let f = u - self.v[r] * p.robots[r].damping;
             let acc = finite((f - self.jtl[r]) / p.robots[r].mass, "acceleration", r)?;
-            dx[4 * r..4 * r + 4].copy_from_slice(&[self.v[r].x, self.v[r].y, acc.x, acc.y]);
+            let slice = self.layout.slice(r);
+            p.robots[r].model.formation_rate(&x[slice.clone()], self.v[r], acc, &mut dx[slice]);
         }
         Ok(())
     }
 
     fn kinematics(
         &mut self,
-        _p: &Problem,
+        p: &Problem,
         _at: Instant,
         x: &[f64],
         out: &mut [RobotKinematics],
     ) -> Result<(), MethodError> {
-        for (r, o) in out.iter_mut().enumerate().take(self.n) {
-            let (q, v) = pos_vel(x, r);
-            *o = RobotKinematics { position: q, velocity: v, heading: None };
-        }
+        self.layout.kinematics(p, x, out);
         Ok(())
     }
 
@@ -187,7 +186,7 @@ impl Split for Penalty {
     ) -> Result<(), MethodError> {
         let q = Vec2::new(local[0], local[1]);
         let v = Vec2::new(local[2], local[3]);
-        let u = finite(p.command(q), "potential gradient", robot)?;
+        let u = finite(p.command(q, v, at), "potential gradient", robot)?;
         let mut force = u - v * p.robots[robot].damping;
         for &k in p.formation.incident(robot) {
             let e = &p.formation.edges()[k];
@@ -198,7 +197,7 @@ impl Split for Penalty {
             force -= ev.d * (s * lam);
         }
         let acc = finite(force / p.robots[robot].mass, "acceleration", robot)?;
-        rate[..4].copy_from_slice(&[v.x, v.y, acc.x, acc.y]);
+        p.robots[robot].model.formation_rate(local, v, acc, rate);
         Ok(())
     }
 }

@@ -2,7 +2,7 @@
 
 use super::{Downlink, Method, MethodError, MethodKind, RobotInit, RobotKinematics, Split, Uplink};
 use crate::problem::Problem;
-use crate::robot::RobotModel;
+use crate::robot::{RobotModel, MAX_STATE_LEN};
 use crate::time::Instant;
 use crate::Vec2;
 
@@ -67,41 +67,47 @@ impl Method for Unconstrained {
                     s[3] = i.velocity.y;
                 }
                 RobotModel::UnicycleKinematic { .. } => s[2] = i.heading,
+                RobotModel::OffsetUnicycle(_) => {
+                    s[2] = i.velocity.x;
+                    s[3] = i.velocity.y;
+                    s[4] = i.heading;
+                }
             }
         }
         Ok(())
     }
 
-    fn rhs(&mut self, p: &Problem, _at: Instant, x: &[f64], dx: &mut [f64]) -> Result<(), MethodError> {
+    fn rhs(&mut self, p: &Problem, at: Instant, x: &[f64], dx: &mut [f64]) -> Result<(), MethodError> {
         for (r, robot) in p.robots.iter().enumerate() {
             let range = self.slice(r);
             let s = &x[range.clone()];
-            let u = super::finite(p.command(robot.model.position(s)), "command", r)?;
+            let u =
+                super::finite(p.command(robot.model.position(s), robot.model.velocity(s), at), "command", r)?;
             robot.model.rate(robot, s, u, &mut dx[range]);
         }
         Ok(())
     }
 
+    /// Positions, velocities (the state's for the dynamic models, the rate of the position for
+    /// the kinematic ones) and headings.
     fn kinematics(
         &mut self,
         p: &Problem,
-        _at: Instant,
+        at: Instant,
         x: &[f64],
         out: &mut [RobotKinematics],
     ) -> Result<(), MethodError> {
-        let mut rate = [0.0; 4];
+        let mut rate = [0.0; MAX_STATE_LEN];
         for (r, robot) in p.robots.iter().enumerate() {
             let s = &x[self.slice(r)];
             let q = robot.model.position(s);
-            robot.model.rate(robot, s, p.command(q), &mut rate);
-            out[r] = RobotKinematics {
-                position: q,
-                velocity: Vec2::new(rate[0], rate[1]),
-                heading: match robot.model {
-                    RobotModel::UnicycleKinematic { .. } => Some(s[2]),
-                    _ => None,
-                },
+            let velocity = if robot.model.is_dynamic() {
+                robot.model.velocity(s)
+            } else {
+                robot.model.rate(robot, s, p.command(q, Vec2::zeros(), at), &mut rate);
+                Vec2::new(rate[0], rate[1])
             };
+            out[r] = RobotKinematics { position: q, velocity, heading: robot.model.heading(s) };
         }
         Ok(())
     }
@@ -140,14 +146,14 @@ impl Split for Unconstrained {
         &self,
         p: &Problem,
         robot: usize,
-        _at: Instant,
+        at: Instant,
         local: &[f64],
         _up: &[Uplink],
         _down: &Downlink,
         rate: &mut [f64],
     ) -> Result<(), MethodError> {
         let model = &p.robots[robot].model;
-        let u = super::finite(p.command(model.position(local)), "command", robot)?;
+        let u = super::finite(p.command(model.position(local), model.velocity(local), at), "command", robot)?;
         model.rate(&p.robots[robot], local, u, rate);
         Ok(())
     }

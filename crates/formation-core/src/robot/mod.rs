@@ -1,7 +1,13 @@
-//! Robot models of chapter 5: point mass (kinematic (5.1), dynamic (5.2)) and the unicycle
-//! (kinematic (5.12) with the corrected heading, THESIS_NOTES item 7).
+//! Robot models of chapter 5: point mass (kinematic (5.1), dynamic (5.2)), the unicycle
+//! (kinematic (5.12) with the corrected heading, THESIS_NOTES item 7), and the unicycle driven
+//! through its offset point ([`OffsetUnicycle`]), which the formation methods take as a point
+//! mass.
+
+mod offset;
 
 use serde::{Deserialize, Serialize};
+
+pub use offset::{OffsetUnicycle, WheelCommand};
 
 use crate::Vec2;
 
@@ -21,7 +27,14 @@ pub enum RobotModel {
         /// Heading gain `k_φ`.
         k_phi: f64,
     },
+    /// A unicycle controlled at its offset point `p = axle + L e(φ)`: `m p̈ = u − k ṗ` (alone or
+    /// with the formation's constraint forces), wheel commands from the kinematic map, heading
+    /// `φ̇ = ω`. State `[p_x, p_y, ṗ_x, ṗ_y, φ]`.
+    OffsetUnicycle(OffsetUnicycle),
 }
+
+/// The longest state slice of any robot model: what a robot's step record must hold.
+pub const MAX_STATE_LEN: usize = 5;
 
 /// One robot.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -47,12 +60,63 @@ pub fn wrap_angle(a: f64) -> f64 {
 }
 
 impl RobotModel {
-    /// Length of this model's state.
+    /// Length of this model's state (at most [`MAX_STATE_LEN`]).
     pub fn state_len(&self) -> usize {
         match self {
             RobotModel::PointKinematic => 2,
             RobotModel::PointDynamic => 4,
             RobotModel::UnicycleKinematic { .. } => 3,
+            RobotModel::OffsetUnicycle(_) => 5,
+        }
+    }
+
+    /// Whether the state has a heading.
+    pub fn has_heading(&self) -> bool {
+        matches!(self, RobotModel::UnicycleKinematic { .. } | RobotModel::OffsetUnicycle(_))
+    }
+
+    /// The heading φ in the state `s`, for the models that have one.
+    pub fn heading(&self, s: &[f64]) -> Option<f64> {
+        match self {
+            RobotModel::UnicycleKinematic { .. } => Some(s[2]),
+            RobotModel::OffsetUnicycle(_) => Some(s[4]),
+            RobotModel::PointKinematic | RobotModel::PointDynamic => None,
+        }
+    }
+
+    /// Whether the model has a velocity in its state (`[x, y, ẋ, ẏ, …]`): the models the
+    /// formation methods and the velocity term (3.5) accept.
+    pub fn is_dynamic(&self) -> bool {
+        matches!(self, RobotModel::PointDynamic | RobotModel::OffsetUnicycle(_))
+    }
+
+    /// Checks the model's own parameters; on failure (parameter, value, what it must be).
+    pub fn check(&self) -> Result<(), (&'static str, f64, &'static str)> {
+        match self {
+            RobotModel::OffsetUnicycle(u) => u.check(),
+            _ => Ok(()),
+        }
+    }
+
+    /// The velocity a robot has in state `s` for the field's velocity term: its state's velocity
+    /// for the dynamic models, 0 for the kinematic ones (which validation keeps away from (3.5)).
+    #[inline]
+    pub fn velocity(&self, s: &[f64]) -> Vec2 {
+        if self.is_dynamic() {
+            Vec2::new(s[2], s[3])
+        } else {
+            Vec2::zeros()
+        }
+    }
+
+    /// Writes the rate of a `[x, y, ẋ, ẏ, …]` state given the position rate `r_q` and the
+    /// velocity rate `r_v` a formation method computed: a point mass takes them as they are, an
+    /// offset unicycle through its wheels (see [`OffsetUnicycle::rate`]).
+    #[inline]
+    pub fn formation_rate(&self, s: &[f64], r_q: Vec2, r_v: Vec2, out: &mut [f64]) {
+        match self {
+            RobotModel::OffsetUnicycle(u) => u.rate(s, r_q, r_v, out),
+            _ => out[..4].copy_from_slice(&[r_q.x, r_q.y, r_v.x, r_v.y]),
         }
     }
 
@@ -76,6 +140,10 @@ impl RobotModel {
                 out[0] = u1 * cos;
                 out[1] = u1 * sin;
                 out[2] = k_phi * wrap_angle(heading - s[2]);
+            }
+            RobotModel::OffsetUnicycle(w) => {
+                let v = Vec2::new(s[2], s[3]);
+                w.rate(s, v, (u - v * robot.damping) / robot.mass, out);
             }
         }
     }

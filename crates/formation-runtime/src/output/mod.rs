@@ -16,7 +16,10 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use formation_core::method::RobotKinematics;
+use formation_core::motion::Motion;
+use formation_core::problem::Problem;
 use formation_core::sim::Record;
+use formation_core::{Instant, Vec2};
 
 /// UTC timestamp `YYYYMMDDTHHMMSSZ` from the system clock.
 pub fn timestamp() -> String {
@@ -42,20 +45,35 @@ pub fn default_out_dir(scenario: &str, method: &str) -> PathBuf {
     PathBuf::from("runs").join(format!("{scenario}-{method}-{}", timestamp()))
 }
 
-/// Streams the trajectory to CSV: `t`, then `x, y, vx, vy` of every robot, then the formation
-/// error, then `rcond` (reciprocal condition number of the matrix the method factored in the
-/// step's last evaluation; empty for methods that factor nothing), then the heading of every
-/// unicycle. Values are written in Rust's shortest
-/// round-trip form, so the file holds the computed doubles exactly.
+/// Streams the trajectory to CSV: `t`, then `x, y, vx, vy` of every robot (an offset unicycle's
+/// offset point and its planned velocity), then the formation error, then `rcond` (reciprocal
+/// condition number of the matrix the method factored in the step's last evaluation; empty for
+/// methods that factor nothing), then — when the target moves — `target.x, target.y` and
+/// `tracking_error` (the robots' centroid's distance to it), then — when some robot is a
+/// unicycle — the heading `<name>.phi` of every robot (NaN for those without one). Values are
+/// written in Rust's shortest round-trip form, so the file holds the computed doubles exactly.
 pub struct TrajectoryWriter {
     out: BufWriter<File>,
     path: PathBuf,
     headings: bool,
+    /// The target, when it moves.
+    target: Option<Motion>,
 }
 
 impl TrajectoryWriter {
-    /// Creates `dir/trajectory.csv` with its header.
+    /// Creates `dir/trajectory.csv` for a run of `p` (robots named `names`): heading columns if
+    /// a robot has a heading, target and tracking columns if the target moves.
+    pub fn for_problem(dir: &Path, names: &[String], p: &Problem) -> Result<Self> {
+        let target = (!p.target.is_fixed()).then(|| p.target.clone());
+        Self::open(dir, names, p.has_headings(), target)
+    }
+
+    /// Creates `dir/trajectory.csv` with its header, without target columns.
     pub fn create(dir: &Path, names: &[String], headings: bool) -> Result<Self> {
+        Self::open(dir, names, headings, None)
+    }
+
+    fn open(dir: &Path, names: &[String], headings: bool, target: Option<Motion>) -> Result<Self> {
         let path = dir.join("trajectory.csv");
         let f = File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
         let mut out = BufWriter::with_capacity(1 << 16, f);
@@ -64,13 +82,16 @@ impl TrajectoryWriter {
             header.push_str(&format!(",{n}.x,{n}.y,{n}.vx,{n}.vy"));
         }
         header.push_str(",formation_error,rcond");
+        if target.is_some() {
+            header.push_str(",target.x,target.y,tracking_error");
+        }
         if headings {
             for n in names {
                 header.push_str(&format!(",{n}.phi"));
             }
         }
         writeln!(out, "{header}").with_context(|| format!("cannot write {}", path.display()))?;
-        Ok(Self { out, path, headings })
+        Ok(Self { out, path, headings, target })
     }
 
     /// Appends one row.
@@ -95,6 +116,16 @@ impl TrajectoryWriter {
             write!(o, ",{formation_error},")?;
             if let Some(r) = rcond {
                 write!(o, "{r}")?;
+            }
+            if let Some(target) = &self.target {
+                // As the probe measures it: the centroid, and the target where it is at t.
+                let mut centroid = Vec2::zeros();
+                for k in robots {
+                    centroid += k.position;
+                }
+                centroid /= robots.len() as f64;
+                let q = target.position(Instant::at(t));
+                write!(o, ",{},{},{}", q.x, q.y, (centroid - q).norm())?;
             }
             if self.headings {
                 for k in robots {

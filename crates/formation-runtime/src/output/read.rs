@@ -20,14 +20,18 @@ pub struct Trajectory {
     pub formation_error: Vec<f64>,
     /// Reciprocal condition number of each row; `None` where the cell is empty.
     pub rcond: Vec<Option<f64>>,
+    /// The target of each row when the file has target columns (a moving target), else empty.
+    pub target: Vec<[f64; 2]>,
+    /// The centroid's distance to the target of each row, with the target columns.
+    pub tracking_error: Vec<f64>,
     /// `heading[robot][row]`: headings φ when the file has heading columns (`A.phi`, … for every
     /// robot once any robot is a unicycle; NaN for robots without one), else empty.
     pub heading: Vec<Vec<f64>>,
 }
 
 /// Parses a trajectory CSV: header `t,A.x,A.y,A.vx,A.vy,B.x,…,formation_error,rcond`, then
-/// possibly one heading column per robot (`A.phi,…`). Errors name the file, the line and the
-/// column.
+/// possibly `target.x,target.y,tracking_error`, then possibly one heading column per robot
+/// (`A.phi,…`). Errors name the file, the line and the column.
 pub fn read_trajectory(path: &Path) -> Result<Trajectory> {
     let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
     parse(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
@@ -37,7 +41,7 @@ fn parse(text: &str) -> Result<Trajectory> {
     let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l.trim_end_matches('\r')));
     let Some((_, header)) = lines.next() else { bail!("line 1: empty file, expected a header") };
     let cols: Vec<&str> = header.split(',').map(str::trim).collect();
-    let (names, headings) = parse_header(&cols)?;
+    let (names, target, headings) = parse_header(&cols)?;
     let n = names.len();
     let mut tr = Trajectory {
         pos: vec![vec![]; n],
@@ -68,17 +72,24 @@ fn parse(text: &str) -> Result<Trajectory> {
         tr.formation_error.push(num(1 + 4 * n)?);
         let rc = 2 + 4 * n;
         tr.rcond.push(if cells[rc].is_empty() { None } else { Some(num(rc)?) });
+        let mut next = rc + 1;
+        if target {
+            tr.target.push([num(next)?, num(next + 1)?]);
+            tr.tracking_error.push(num(next + 2)?);
+            next += 3;
+        }
         if headings {
             for r in 0..n {
-                tr.heading[r].push(num(rc + 1 + r)?);
+                tr.heading[r].push(num(next + r)?);
             }
         }
     }
     Ok(tr)
 }
 
-/// The robot names from the header, checking its layout, and whether it has heading columns.
-fn parse_header(cols: &[&str]) -> Result<(Vec<String>, bool)> {
+/// The robot names from the header, checking its layout, and whether it has target and heading
+/// columns.
+fn parse_header(cols: &[&str]) -> Result<(Vec<String>, bool, bool)> {
     let bad = |c: usize, want: &str| -> anyhow::Error {
         let got = cols.get(c).map_or("the end of the line".to_string(), |s| format!("{s:?}"));
         anyhow::anyhow!("line 1, column {}: expected {want}, found {got}", c + 1)
@@ -104,20 +115,30 @@ fn parse_header(cols: &[&str]) -> Result<(Vec<String>, bool)> {
     if cols.get(c + 1) != Some(&"rcond") {
         return Err(bad(c + 1, "\"rcond\""));
     }
-    let rest = &cols[c + 2..];
+    let mut c = c + 2;
+    let target = cols.get(c) == Some(&"target.x");
+    if target {
+        for (k, want) in ["target.y", "tracking_error"].iter().enumerate() {
+            if cols.get(c + 1 + k) != Some(want) {
+                return Err(bad(c + 1 + k, &format!("{want:?}")));
+            }
+        }
+        c += 3;
+    }
+    let rest = &cols[c..];
     if rest.is_empty() {
-        return Ok((names, false));
+        return Ok((names, target, false));
     }
     for (r, name) in names.iter().enumerate() {
         let want = format!("{name}.phi");
         if rest.get(r) != Some(&want.as_str()) {
-            return Err(bad(c + 2 + r, &format!("{want:?}")));
+            return Err(bad(c + r, &format!("{want:?}")));
         }
     }
     if rest.len() > names.len() {
-        return Err(bad(c + 2 + names.len(), "the end of the line"));
+        return Err(bad(c + names.len(), "the end of the line"));
     }
-    Ok((names, true))
+    Ok((names, target, true))
 }
 
 #[cfg(test)]
@@ -144,5 +165,22 @@ mod tests {
         assert_eq!(t.heading, [[0.25]]);
         let e = parse("t,A.x,A.y,A.vx,A.vy,formation_error,rcond,B.phi\n").unwrap_err().to_string();
         assert!(e.contains("line 1, column 8"), "{e}");
+    }
+
+    #[test]
+    fn target_columns_before_headings() {
+        let t = parse(
+            "t,A.x,A.y,A.vx,A.vy,formation_error,rcond,target.x,target.y,tracking_error,A.phi\n\
+             0.5,1,2,3,4,0,,0.25,0,1.5,0.125\n",
+        )
+        .unwrap();
+        assert_eq!(
+            (t.target.clone(), t.tracking_error.clone(), t.heading.clone()),
+            (vec![[0.25, 0.0]], vec![1.5], vec![vec![0.125]])
+        );
+        let e = parse("t,A.x,A.y,A.vx,A.vy,formation_error,rcond,target.x,tracking_error\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("line 1, column 9") && e.contains("target.y"), "{e}");
     }
 }

@@ -395,6 +395,27 @@ impl Summary {
             "target",
             format!("centroid {:.4} from it at t = {:.3} s: {reached}", m.centroid_distance_final, m.t_final),
         );
+        if self.target_moves() {
+            line(
+                &mut out,
+                "tracking error",
+                format!(
+                    "max {:.4} (t = {:.3} s), final {:.4} (centroid to the moving target)",
+                    m.tracking_error_max, m.tracking_error_max_t, m.centroid_distance_final
+                ),
+            );
+        }
+        if let Some(sat) = &m.saturation {
+            let text = match (sat.first_t, sat.formation_error_max) {
+                (Some(t), Some(e)) => format!(
+                    "clipped at {} of {} samples from t = {t:.3} s; velocity shortfall max {:.3e} m/s; formation \
+                     error since the first clip max {e:.3e} (before it the offset points move as point masses)",
+                    sat.samples, m.samples, sat.shortfall_max
+                ),
+                _ => "never clipped: the offset points moved exactly as point masses".to_string(),
+            };
+            line(&mut out, "wheel limits", text);
+        }
         if let Some(c) = m.clearance_min {
             line(&mut out, "clearance", format!("min {c:.4}"));
         }
@@ -403,6 +424,16 @@ impl Summary {
         }
         line(&mut out, "outputs", format!("{}/ (trajectory.csv, summary.json)", out_dir.display()));
         out
+    }
+}
+
+impl Summary {
+    /// Whether the scenario's target moves (a `velocity` or `waypoints` in `[target]`).
+    pub fn target_moves(&self) -> bool {
+        self.parameters
+            .scenario
+            .as_ref()
+            .is_some_and(|f| f.target.velocity.is_some() || f.target.waypoints.is_some())
     }
 }
 

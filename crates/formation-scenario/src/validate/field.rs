@@ -3,34 +3,43 @@
 
 use formation_core::field::{
     CompositeAttraction, Drive, Field, FieldError, Firas, GeCui, NavigationFunction, PowerAttraction, Shape,
-    Term,
+    Term, VelocityAttraction,
 };
+use formation_core::motion::Motion;
 use formation_core::Vec2;
 
+use super::motion::{motion, motion_field};
 use super::{v, Check};
 use crate::schema::*;
 
-/// `[target]`: a finite position and a positive tolerance.
-pub(super) fn target(c: &mut Check, t: &TargetCfg) -> Vec2 {
-    c.finite2("target.position", t.position);
+/// `[target]`: a fixed position, a position with a velocity, or waypoints; a positive tolerance.
+/// An invalid target is `Fixed(NaN)` (its issues reported), so the terms are still checked.
+pub(super) fn target(c: &mut Check, t: &TargetCfg) -> Motion {
+    let m = motion(c, "target", "position", t.position, t.velocity, t.waypoints.as_deref());
     c.positive("target.tolerance", t.tolerance);
-    v(t.position)
+    m.unwrap_or(Motion::Fixed(Vec2::repeat(f64::NAN)))
 }
 
-/// `[field]`: every term built (or its issues reported), and the target in free space. Returns
-/// the built terms with their index in the file, and their sum.
-pub(super) fn field(c: &mut Check, f: &FieldCfg, target: Vec2) -> (Vec<(usize, Term)>, Field) {
+/// The field that defines the target's motion (`target.position`, `.velocity`, `.waypoints`).
+pub(super) fn target_field(target: &Motion) -> String {
+    motion_field("target", "position", target)
+}
+
+/// `[field]`: every term built (or its issues reported), and the target in free space at t = 0.
+/// Returns the built terms with their index in the file, and their sum.
+pub(super) fn field(c: &mut Check, f: &FieldCfg, target: &Motion) -> (Vec<(usize, Term)>, Field) {
     if f.terms.is_empty() {
         c.add("field.terms", "no potential terms", "add at least one [[field.terms]] table");
     }
     let terms: Vec<(usize, Term)> =
         f.terms.iter().enumerate().filter_map(|(k, t)| term(c, k, t, target).map(|t| (k, t))).collect();
     let field = Field::new(terms.iter().map(|(_, t)| t.clone()).collect());
-    if let Some(cl) = field.clearance(target) {
+    let start = target.start();
+    if let Some(cl) = field.clearance(start) {
         if cl <= 0.0 {
             c.add(
-                "target.position",
-                format!("[{}, {}] is not in free space: {}", target.x, target.y, blocked(&terms, target, cl)),
+                target_field(target),
+                format!("[{}, {}] is not in free space: {}", start.x, start.y, blocked(&terms, start, cl)),
                 "move the target out of the obstacles and into the workspace",
             );
         }
@@ -43,10 +52,16 @@ pub(super) fn blocked(terms: &[(usize, Term)], q: Vec2, cl: f64) -> String {
     blocked_by(terms, q).unwrap_or_else(|| format!("clearance {cl:.3}"))
 }
 
-fn shape(c: &mut Check, field: &str, disc: Option<DiscCfg>, rect: Option<RectCfg>) -> Option<Shape> {
-    let r = match (disc, rect) {
-        (Some(d), None) => Shape::disc(v(d.center), d.radius),
-        (None, Some(r)) => Shape::rect(v(r.center), v(r.size) / 2.0),
+/// An obstacle's shape at t = 0 and its centre's motion.
+fn shape(
+    c: &mut Check,
+    field: &str,
+    disc: Option<&DiscCfg>,
+    rect: Option<&RectCfg>,
+) -> Option<(Shape, Motion)> {
+    let (table, center, velocity, waypoints) = match (disc, rect) {
+        (Some(d), None) => (format!("{field}.disc"), d.center, d.velocity, d.waypoints.as_deref()),
+        (None, Some(r)) => (format!("{field}.rect"), r.center, r.velocity, r.waypoints.as_deref()),
         _ => {
             c.add(
                 field,
@@ -56,28 +71,83 @@ fn shape(c: &mut Check, field: &str, disc: Option<DiscCfg>, rect: Option<RectCfg
             return None;
         }
     };
-    r.map_err(|e| c.field_error(field, &e)).ok()
+    let m = motion(c, &table, "center", center, velocity, waypoints)?;
+    let r = match (disc, rect) {
+        (Some(d), _) => Shape::disc(m.start(), d.radius),
+        (_, Some(r)) => Shape::rect(m.start(), v(r.size) / 2.0),
+        _ => return None,
+    };
+    r.map_err(|e| c.field_error(field, &e)).ok().map(|s| (s, m))
 }
 
-fn term(c: &mut Check, k: usize, t: &TermCfg, target: Vec2) -> Option<Term> {
+/// A workspace disc: fixed (the workspace does not move).
+fn workspace_disc(c: &mut Check, f: &str, w: &DiscCfg) -> Option<(Vec2, f64)> {
+    if w.velocity.is_some() || w.waypoints.is_some() {
+        c.add(
+            format!("{f}.workspace"),
+            "moves, but the workspace of a navigation function is fixed",
+            "give the workspace a center only; obstacles and the target may move",
+        );
+        return None;
+    }
+    let Some(center) = w.center else {
+        c.add(format!("{f}.workspace.center"), "is missing", "give center = [x, y]");
+        return None;
+    };
+    Some((v(center), w.radius))
+}
+
+fn term(c: &mut Check, k: usize, t: &TermCfg, target: &Motion) -> Option<Term> {
     let f = format!("field.terms[{k}]");
+    let t0 = target.start();
     let r = match t {
-        TermCfg::Power { xi, m } => PowerAttraction::new(target, *xi, *m).map(Term::Attraction),
+        TermCfg::Power { xi, m } => {
+            PowerAttraction::new(t0, *xi, *m).and_then(|p| p.moving(target.clone())).map(Term::Attraction)
+        }
         TermCfg::Composite { xi, k: kk, s, allow_discontinuity } => {
-            CompositeAttraction::new(target, *xi, *kk, *s, *allow_discontinuity).map(Term::Composite)
+            CompositeAttraction::new(t0, *xi, *kk, *s, *allow_discontinuity)
+                .and_then(|p| p.moving(target.clone()))
+                .map(Term::Composite)
+        }
+        TermCfg::Velocity { alpha_p, m, alpha_v, n } => {
+            VelocityAttraction::new(target.clone(), *alpha_p, *m, *alpha_v, *n).map(Term::Velocity)
         }
         TermCfg::Firas { eta, rho0, disc, rect } => {
-            let s = shape(c, &f, *disc, *rect)?;
-            Firas::new(s, *eta, *rho0).map(Term::Firas)
+            let (s, m) = shape(c, &f, disc.as_ref(), rect.as_ref())?;
+            Firas::new(s, *eta, *rho0).and_then(|p| p.moving(m)).map(Term::Firas)
         }
         TermCfg::GeCui { eta, rho0, n, disc, rect } => {
-            let s = shape(c, &f, *disc, *rect)?;
-            GeCui::new(s, *eta, *rho0, target, *n).map(Term::GeCui)
+            let (s, m) = shape(c, &f, disc.as_ref(), rect.as_ref())?;
+            GeCui::new(s, *eta, *rho0, t0, *n).and_then(|p| p.moving(m, target.clone())).map(Term::GeCui)
         }
         TermCfg::Navigation { kappa, workspace, obstacles } => {
-            let obstacles: Vec<(Vec2, f64)> = obstacles.iter().map(|o| (v(o.center), o.radius)).collect();
-            let (center, radius) = (v(workspace.center), workspace.radius);
-            match NavigationFunction::new(target, *kappa, center, radius, obstacles.clone()) {
+            let motions: Vec<Option<Motion>> = obstacles
+                .iter()
+                .enumerate()
+                .map(|(i, o)| {
+                    motion(
+                        c,
+                        &format!("{f}.obstacles[{i}]"),
+                        "center",
+                        o.center,
+                        o.velocity,
+                        o.waypoints.as_deref(),
+                    )
+                })
+                .collect();
+            let ws = workspace_disc(c, &f, workspace);
+            let (Some(motions), Some((center, radius))) =
+                (motions.into_iter().collect::<Option<Vec<_>>>(), ws)
+            else {
+                return None;
+            };
+            let obstacles: Vec<(Vec2, f64)> =
+                motions.iter().zip(obstacles).map(|(m, o)| (m.start(), o.radius)).collect();
+            let moving = target.clone();
+            let target = t0;
+            match NavigationFunction::new(target, *kappa, center, radius, obstacles.clone())
+                .and_then(|nf| nf.moving(moving, motions))
+            {
                 Ok(nf) => Ok(Term::Navigation(nf)),
                 Err(first) => {
                     sphere_world_issues(
@@ -171,11 +241,16 @@ pub(super) fn inside_unbuilt_obstacle(cfg: &[TermCfg], terms: &[(usize, Term)], 
             continue;
         }
         for (i, o) in obstacles.iter().enumerate() {
-            let depth = o.radius - (q - v(o.center)).norm();
+            // Where it is at t = 0 as written (its motion may be invalid too).
+            let Some(center) = o.center.or_else(|| o.waypoints.as_ref()?.first().map(|w| [w[1], w[2]]))
+            else {
+                continue;
+            };
+            let depth = o.radius - (q - v(center)).norm();
             if depth >= 0.0 {
                 return Some(format!(
-                    "inside field.terms[{k}].obstacles[{i}] (centre {:?}, radius {}) by {depth:.3}",
-                    o.center, o.radius
+                    "inside field.terms[{k}].obstacles[{i}] (centre {center:?}, radius {}) by {depth:.3}",
+                    o.radius
                 ));
             }
         }
@@ -206,7 +281,11 @@ fn blocked_by(terms: &[(usize, Term)], q: Vec2) -> Option<String> {
                 }
             }
             Term::Firas(_) | Term::GeCui(_) if t.clearance(q).is_some_and(|d| d <= 0.0) => {
-                what.push(format!("inside the obstacle of field.terms[{k}]"));
+                let moves = t.motions().iter().any(|m| !m.is_fixed());
+                what.push(format!(
+                    "inside the obstacle of field.terms[{k}]{}",
+                    if moves { " (where it is at t = 0)" } else { "" }
+                ));
             }
             _ => {}
         }
@@ -214,8 +293,9 @@ fn blocked_by(terms: &[(usize, Term)], q: Vec2) -> Option<String> {
     (!what.is_empty()).then(|| what.join("; "))
 }
 
-/// `[drive]`: the mode and its parameters (and only those).
-pub(super) fn drive(c: &mut Check, d: &DriveCfg) -> Option<Drive> {
+/// `[drive]`: the mode and its parameters (and only those); not the A.2 search with the
+/// velocity term (3.5) (`velocity_term`), whose position probes cannot see ∇_v U.
+pub(super) fn drive(c: &mut Check, d: &DriveCfg, velocity_term: bool) -> Option<Drive> {
     let unused = |c: &mut Check, name: &str, given: bool, mode: &str| {
         if given {
             c.add(
@@ -239,6 +319,14 @@ pub(super) fn drive(c: &mut Check, d: &DriveCfg) -> Option<Drive> {
         }
         "search" => {
             unused(c, "epsilon", d.epsilon.is_some(), "search");
+            if velocity_term {
+                c.add(
+                    "drive.mode",
+                    "\"search\" probes the potential at nearby positions, so it cannot follow the velocity term \
+                     (3.5), whose force −k_f ∇_v U depends on the robot's velocity",
+                    "use mode = \"raw\" (Ge and Cui's u = −k_f (∇_q U + ∇_v U)) or \"unit\"",
+                );
+            }
             Drive::Search { k_f: d.k_f, angles: d.angles.unwrap_or(360), step: d.step.unwrap_or(0.01) }
         }
         other => {

@@ -124,11 +124,15 @@ pub(crate) fn check_method_fits(
     let d = &file.defaults;
     for (k, r) in file.robots.iter().enumerate() {
         let model = r.model.clone().or(d.model.clone()).unwrap_or_else(|| "point_dynamic".into());
-        if model != "point_dynamic" {
+        if model != "point_dynamic" && model != "offset_unicycle" {
             c_issues.issue(
                 format!("robots[{k}].model"),
-                format!("{} needs point_dynamic robots, robot {} is {model}", kind.name(), r.name),
-                "use model = \"point_dynamic\", or method \"free\"",
+                format!(
+                    "{} needs point_dynamic or offset_unicycle robots, robot {} is {model}",
+                    kind.name(),
+                    r.name
+                ),
+                "use model = \"point_dynamic\" or \"offset_unicycle\", or method \"free\"",
             );
         }
     }

@@ -6,11 +6,13 @@
 mod field;
 mod formation;
 mod methods;
+mod motion;
 mod robots;
 
 use formation_core::field::FieldError;
 use formation_core::formation::rigidity::RigidityReport;
 use formation_core::formation::Formation;
+use formation_core::grid::TimeGrid;
 use formation_core::integrate::Integrator;
 use formation_core::method::{LagrangeParams, MethodKind, PenaltyParams, ProjectionParams, RobotInit};
 use formation_core::problem::Problem;
@@ -83,6 +85,9 @@ impl Check {
                 format!("move [target].position out of obstacles[{index}]")
             }
             FieldError::TooFewAngles { min, .. } => format!("use at least {min} angles"),
+            FieldError::Motion { what, .. } => {
+                format!("give the {what} finite numbers and waypoint times that increase strictly")
+            }
         };
         self.add(field, e.to_string(), fix);
     }
@@ -114,10 +119,15 @@ pub(super) fn validate(file: &ScenarioFile, check_default_method: bool) -> Resul
     let default_method = scenario(&mut c, &file.scenario);
     let integrator = time(&mut c, &file.time);
     let target = field::target(&mut c, &file.target);
-    let (terms, built) = field::field(&mut c, &file.field, target);
-    let drive = field::drive(&mut c, &file.drive);
+    let (terms, built) = field::field(&mut c, &file.field, &target);
+    let drive = field::drive(&mut c, &file.drive, built.has_velocity_term());
     let robots = robots::robots(&mut c, file, &terms, &built);
     let edges = formation::formation(&mut c, file, &robots.names, &robots.init);
+    let motion_kinks: Vec<f64> = target.kinks().chain(built.kinks()).collect();
+    let moves = !target.is_fixed() || built.moves();
+    if let Some(grid) = step_grid(&file.time, &edges.edges, motion_kinks).filter(|_| moves) {
+        motion::check_along(&mut c, &target, &field::target_field(&target), &terms, grid);
+    }
     let (n, m) = (file.robots.len(), edges.edges.len());
     let asked = default_method.filter(|_| check_default_method);
     let methods = methods::methods(&mut c, file, &robots.names, n, m, asked, edges.rigidity.as_ref());
@@ -203,6 +213,20 @@ fn time(c: &mut Check, t: &TimeCfg) -> Option<Integrator> {
     integrator
 }
 
+/// The step times of the run the file describes (its kinks included), if `[time]` is valid.
+fn step_grid(
+    t: &TimeCfg,
+    edges: &[formation_core::formation::Edge],
+    mut kinks: Vec<f64>,
+) -> Option<TimeGrid> {
+    let ok = |x: f64| x.is_finite() && x > 0.0;
+    if !(ok(t.dt) && ok(t.t_final) && t.dt <= t.t_final) {
+        return None;
+    }
+    kinks.extend(edges.iter().flat_map(|e| e.length.kinks().iter().map(|k| k.0)));
+    Some(TimeGrid::new(0.0, t.dt, t.t_final, &kinks))
+}
+
 /// `[limits]`: a positive divergence limit.
 fn limits(c: &mut Check, l: &LimitsCfg) {
     c.positive("limits.divergence", l.divergence);
@@ -286,6 +310,7 @@ mod tests {
             FieldError::TargetOutsideWorkspace { .. } => "inside the workspace",
             FieldError::TargetInObstacle { .. } => "out of obstacles[2]",
             FieldError::TooFewAngles { .. } => "at least 3 angles",
+            FieldError::Motion { .. } => "increase strictly",
         }
     }
 
@@ -301,6 +326,10 @@ mod tests {
             FieldError::TargetOutsideWorkspace { target: [9.0, 0.0], distance: 9.0, workspace_radius: 6.0 },
             FieldError::TargetInObstacle { index: 2, target: [0.0, 0.0], clearance: -0.5 },
             FieldError::TooFewAngles { value: 2, min: 3 },
+            FieldError::Motion {
+                what: "target".into(),
+                source: formation_core::motion::MotionError::TimeOrder { index: 1, t: 0.0, previous: 1.0 },
+            },
         ];
         let mut fixes = Vec::new();
         for e in &all {

@@ -2,7 +2,7 @@
 
 use formation_core::field::{Field, Term};
 use formation_core::method::RobotInit;
-use formation_core::robot::{Robot, RobotModel};
+use formation_core::robot::{OffsetUnicycle, Robot, RobotModel};
 
 use super::field::{blocked, inside_unbuilt_obstacle};
 use super::{v, Check};
@@ -42,7 +42,16 @@ pub(super) fn robots(c: &mut Check, file: &ScenarioFile, terms: &[(usize, Term)]
         c.positive(&format!("{f}.mass"), mass);
         c.non_negative(&format!("{f}.damping"), damping);
         let model_name = r.model.clone().or(d.model.clone()).unwrap_or_else(|| "point_dynamic".into());
-        let m = model(c, &f, &model_name, r.k_p.or(d.k_p), r.k_phi.or(d.k_phi));
+        let m = model(c, &f, &model_name, r, d);
+        if field.has_velocity_term() && m.is_some_and(|m| !m.is_dynamic()) {
+            c.add(
+                format!("{f}.model"),
+                format!(
+                    "{model_name} has no velocity, but the velocity term (3.5) acts on the robot's velocity"
+                ),
+                "use model = \"point_dynamic\" or \"offset_unicycle\", or a position-only attraction (power)",
+            );
+        }
         if c.finite2(&format!("{f}.position"), r.position) {
             if let Some(why) = inside_unbuilt_obstacle(&file.field.terms, terms, v(r.position)) {
                 c.add(
@@ -74,7 +83,24 @@ pub(super) fn robots(c: &mut Check, file: &ScenarioFile, terms: &[(usize, Term)]
     Robots { robots, init, names }
 }
 
-fn model(c: &mut Check, field: &str, name: &str, k_p: Option<f64>, k_phi: Option<f64>) -> Option<RobotModel> {
+/// The model of robot `r` (its own fields, else `[defaults]`).
+fn model(c: &mut Check, field: &str, name: &str, r: &RobotCfg, d: &RobotDefaults) -> Option<RobotModel> {
+    // Fields of the offset unicycle given on a robot of another model.
+    let unused = |c: &mut Check, what: &str, given: bool| {
+        if given {
+            c.add(
+                format!("{field}.{what}"),
+                format!("is not used by model = \"{name}\""),
+                format!("remove {field}.{what}, or use model = \"offset_unicycle\""),
+            );
+        }
+    };
+    if name != "offset_unicycle" {
+        unused(c, "offset", r.offset.is_some());
+        unused(c, "max_speed", r.max_speed.is_some());
+        unused(c, "max_turn_rate", r.max_turn_rate.is_some());
+    }
+    let (k_p, k_phi) = (r.k_p.or(d.k_p), r.k_phi.or(d.k_phi));
     match name {
         "point_dynamic" => Some(RobotModel::PointDynamic),
         "point_kinematic" => Some(RobotModel::PointKinematic),
@@ -90,11 +116,49 @@ fn model(c: &mut Check, field: &str, name: &str, k_p: Option<f64>, k_phi: Option
             let ok = c.positive(&format!("{field}.k_p"), k_p) & c.positive(&format!("{field}.k_phi"), k_phi);
             ok.then_some(RobotModel::UnicycleKinematic { k_p, k_phi })
         }
+        "offset_unicycle" => {
+            let Some(offset) = r.offset.or(d.offset) else {
+                c.add(
+                    format!("{field}.offset"),
+                    "is missing: an offset unicycle is steered at the point `offset` ahead of its axle",
+                    "set offset = L > 0 (m) on the robot or in [defaults]",
+                );
+                return None;
+            };
+            let mut ok = true;
+            if !(offset.is_finite() && offset > 0.0) {
+                c.add(
+                    format!("{field}.offset"),
+                    format!(
+                        "{offset} is not a positive distance: the turn rate ω = n·ṗ / L that moves the offset point \
+                         sideways grows without bound as L → 0 (at L = 0 the axle cannot move sideways at all)"
+                    ),
+                    "give offset = L > 0, e.g. 0.1 to 0.3 m ahead of the axle",
+                );
+                ok = false;
+            }
+            let limit = |c: &mut Check, what: &str, l: Option<f64>| {
+                let good = l.is_none_or(|l| l.is_finite() && l > 0.0);
+                if !good {
+                    c.add(
+                        format!("{field}.{what}"),
+                        format!("{} is not a positive limit", l.unwrap_or(f64::NAN)),
+                        format!("give {what} > 0, or leave it out for no limit"),
+                    );
+                }
+                good
+            };
+            let (max_speed, max_turn_rate) =
+                (r.max_speed.or(d.max_speed), r.max_turn_rate.or(d.max_turn_rate));
+            ok &= limit(c, "max_speed", max_speed);
+            ok &= limit(c, "max_turn_rate", max_turn_rate);
+            ok.then_some(RobotModel::OffsetUnicycle(OffsetUnicycle { offset, max_speed, max_turn_rate }))
+        }
         other => {
             c.add(
                 format!("{field}.model"),
                 format!("unknown model \"{other}\""),
-                "use \"point_dynamic\", \"point_kinematic\" or \"unicycle\"",
+                "use \"point_dynamic\", \"point_kinematic\", \"unicycle\" or \"offset_unicycle\"",
             );
             None
         }

@@ -107,7 +107,8 @@ pub fn run(sc: &Scenario, kind: MethodKind, record: bool) -> Result<CaseRun> {
         }
     });
     let wall = start.elapsed();
-    let target = [sc.problem.target.x, sc.problem.target.y];
+    let t0 = sc.problem.target.start();
+    let target = [t0.x, t0.y];
     Ok(CaseRun { name: sc.name().to_string(), kind, outcome, trajectory: tr, wall, target })
 }
 

@@ -2,8 +2,10 @@
 
 mod beta;
 
-use super::error::{finite_point, positive, FieldError};
-use super::Potential;
+use super::error::{finite_point, positive, valid_motion, FieldError};
+use super::{Potential, T0};
+use crate::motion::Motion;
+use crate::time::Instant;
 use crate::{Mat2, Vec2};
 
 /// Navigation function of a Euclidean sphere world (4.17), with γ = ‖q − q_tar‖² (4.2 with
@@ -22,14 +24,22 @@ use crate::{Mat2, Vec2};
 /// ∇²φ = D^(−1/κ−1) [2 β I + A (d ∇βᵀ + ∇β dᵀ) − (γ/κ)(∇²β − c ∇β∇βᵀ) − 4 c κ γ^κ β e eᵀ].
 /// This form has no singular intermediate at the target for any κ > 0 and no cancellation of
 /// O(φ) terms where φ ≈ 1 (the raw gradient there is tiny, THESIS_NOTES item 16).
+///
+/// The target and the obstacles may move ([`NavigationFunction::moving`]): φ at `at` is the
+/// function of the sphere world as it is then, re-centred at the target's position. The
+/// constructor checks (4.7)–(4.11) at t = 0; [`NavigationFunction::violations_at`] lists what
+/// fails at another instant. The [`Potential`] implementation is the function at t = 0.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(try_from = "Spec", into = "Spec")]
 pub struct NavigationFunction {
-    target: Vec2,
+    target: Motion,
     kappa: f64,
     workspace_center: Vec2,
     workspace_radius: f64,
+    /// Centres at t = 0 and radii.
     obstacles: Vec<(Vec2, f64)>,
+    /// The centres' motions, one per obstacle.
+    motions: Vec<Motion>,
 }
 
 impl NavigationFunction {
@@ -84,7 +94,96 @@ impl NavigationFunction {
                 return Err(FieldError::TargetInObstacle { index, target: target.into(), clearance });
             }
         }
-        Ok(Self { target, kappa, workspace_center, workspace_radius, obstacles })
+        let motions = obstacles.iter().map(|&(c, _)| Motion::Fixed(c)).collect();
+        Ok(Self {
+            target: Motion::Fixed(target),
+            kappa,
+            workspace_center,
+            workspace_radius,
+            obstacles,
+            motions,
+        })
+    }
+
+    /// The same world with the target moving along `target` and obstacle j along
+    /// `obstacles[j - 1]` (one motion per obstacle). (4.7)–(4.11) are checked again at t = 0.
+    ///
+    /// # Errors
+    /// [`FieldError::Motion`] for an invalid motion, or a motion per obstacle missing; the errors
+    /// of [`NavigationFunction::new`] for the world at t = 0.
+    pub fn moving(self, target: Motion, obstacles: Vec<Motion>) -> Result<Self, FieldError> {
+        valid_motion("target", &target)?;
+        if obstacles.len() != self.obstacles.len() {
+            return Err(FieldError::Motion {
+                what: format!("{} obstacles", self.obstacles.len()),
+                source: crate::motion::MotionError::NonFinite {
+                    what: format!("the list of {} motions", obstacles.len()),
+                },
+            });
+        }
+        for (j, m) in obstacles.iter().enumerate() {
+            valid_motion(&format!("obstacle {j}"), m)?;
+        }
+        let at_start = obstacles.iter().zip(&self.obstacles).map(|(m, &(_, r))| (m.start(), r)).collect();
+        let mut me =
+            Self::new(target.start(), self.kappa, self.workspace_center, self.workspace_radius, at_start)?;
+        me.target = target;
+        me.motions = obstacles;
+        Ok(me)
+    }
+
+    /// The target's motion.
+    pub fn target_motion(&self) -> &Motion {
+        &self.target
+    }
+
+    /// The obstacles' motions (obstacle j is `obstacle_motions()[j - 1]`).
+    pub fn obstacle_motions(&self) -> &[Motion] {
+        &self.motions
+    }
+
+    /// The obstacles (centre, radius) where they are at `at`.
+    pub fn obstacles_at(&self, at: Instant) -> impl Iterator<Item = (Vec2, f64)> + '_ {
+        self.motions.iter().zip(&self.obstacles).map(move |(m, &(_, r))| (m.position(at), r))
+    }
+
+    /// Every violation of (4.7)–(4.11) of the world as it is at `at`: obstacles reaching out of
+    /// the workspace (4.10), overlapping pairs (4.11), the target outside the workspace or
+    /// inside an obstacle. Empty where the world is valid.
+    pub fn violations_at(&self, at: Instant) -> Vec<FieldError> {
+        let (c0, r0) = (self.workspace_center, self.workspace_radius);
+        let obs: Vec<(Vec2, f64)> = self.obstacles_at(at).collect();
+        let mut out = Vec::new();
+        for (index, &(c, r)) in obs.iter().enumerate() {
+            let reach = (c - c0).norm() + r;
+            if reach >= r0 {
+                out.push(FieldError::ObstacleOutsideWorkspace { index, reach, workspace_radius: r0 });
+            }
+        }
+        for (a, &(ca, ra)) in obs.iter().enumerate() {
+            for (b, &(cb, rb)) in obs.iter().enumerate().skip(a + 1) {
+                let distance = (ca - cb).norm();
+                if distance <= ra + rb {
+                    out.push(FieldError::ObstaclesOverlap { a, b, distance, radii_sum: ra + rb });
+                }
+            }
+        }
+        let target = self.target.position(at);
+        let distance = (target - c0).norm();
+        if distance >= r0 {
+            out.push(FieldError::TargetOutsideWorkspace {
+                target: target.into(),
+                distance,
+                workspace_radius: r0,
+            });
+        }
+        for (index, &(c, r)) in obs.iter().enumerate() {
+            let clearance = (target - c).norm() - r;
+            if clearance <= 0.0 {
+                out.push(FieldError::TargetInObstacle { index, target: target.into(), clearance });
+            }
+        }
+        out
     }
 
     /// The same world with another κ of (4.17).
@@ -96,9 +195,9 @@ impl NavigationFunction {
         Ok(Self { kappa, ..self.clone() })
     }
 
-    /// The target q_tar of (4.2).
+    /// The target q_tar of (4.2) at t = 0.
     pub fn target(&self) -> Vec2 {
-        self.target
+        self.target.start()
     }
 
     /// The control parameter κ of (4.17).
@@ -130,8 +229,13 @@ impl NavigationFunction {
     /// an obstacle circle (4.8) or, inward, to the workspace circle (4.7); negative inside an
     /// obstacle or outside the workspace.
     pub fn clearance(&self, q: Vec2) -> f64 {
+        self.clearance_at(q, T0)
+    }
+
+    /// [`NavigationFunction::clearance`] with the obstacles where they are at `at`.
+    pub fn clearance_at(&self, q: Vec2, at: Instant) -> f64 {
         let mut best = self.workspace_radius - (q - self.workspace_center).norm();
-        for &(c, r) in &self.obstacles {
+        for (c, r) in self.obstacles_at(at) {
             let d = (q - c).norm() - r;
             if d.is_nan() || d < best {
                 best = d;
@@ -141,37 +245,49 @@ impl NavigationFunction {
     }
 }
 
-impl Potential for NavigationFunction {
-    /// φ of (4.17); 1 outside the free space.
-    fn value(&self, q: Vec2) -> f64 {
-        let Some((beta, _, _)) = self.free_beta(q) else {
+impl NavigationFunction {
+    /// φ of (4.17) at `at` (the world as it is then); 1 outside the free space.
+    pub fn value_at(&self, q: Vec2, at: Instant) -> f64 {
+        let Some((beta, _, _)) = self.free_beta(q, at) else {
             return if q.x.is_nan() || q.y.is_nan() { f64::NAN } else { 1.0 };
         };
-        let g = (q - self.target).norm_squared();
+        let g = (q - self.target.position(at)).norm_squared();
         let dd = g.powf(self.kappa) + beta;
         (g * dd.powf(-1.0 / self.kappa)).min(1.0)
     }
 
-    /// ∇φ = D^(−1/κ−1) (2 β d − (γ/κ) ∇β) of (4.17); 0 outside the free space.
-    fn gradient(&self, q: Vec2) -> Vec2 {
-        let Some((beta, gb, _)) = self.free_beta(q) else {
+    /// ∇φ = D^(−1/κ−1) (2 β d − (γ/κ) ∇β) of (4.17) at `at`; 0 outside the free space.
+    pub fn gradient_at(&self, q: Vec2, at: Instant) -> Vec2 {
+        let Some((beta, gb, _)) = self.free_beta(q, at) else {
             return if q.x.is_nan() || q.y.is_nan() { Vec2::repeat(f64::NAN) } else { Vec2::zeros() };
         };
         let k = self.kappa;
-        let d = q - self.target;
+        let d = q - self.target.position(at);
         let g = d.norm_squared();
         let dd = g.powf(k) + beta;
         let ad = dd.powf(-1.0 / k - 1.0);
         (d * (2.0 * beta) - gb * (g / k)) * ad
     }
+}
+
+impl Potential for NavigationFunction {
+    /// φ of (4.17) at t = 0; 1 outside the free space.
+    fn value(&self, q: Vec2) -> f64 {
+        self.value_at(q, T0)
+    }
+
+    /// ∇φ of (4.17) at t = 0; 0 outside the free space.
+    fn gradient(&self, q: Vec2) -> Vec2 {
+        self.gradient_at(q, T0)
+    }
 
     /// ∇²φ of (4.17), see the type's documentation; 0 outside the free space.
     fn hessian(&self, q: Vec2) -> Mat2 {
-        let Some((beta, gb, hb)) = self.free_beta(q) else {
+        let Some((beta, gb, hb)) = self.free_beta(q, T0) else {
             return if q.x.is_nan() || q.y.is_nan() { Mat2::repeat(f64::NAN) } else { Mat2::zeros() };
         };
         let k = self.kappa;
-        let d = q - self.target;
+        let d = q - self.target();
         let g = d.norm_squared();
         let r = g.sqrt();
         let e = if r > 0.0 { d / r } else { Vec2::zeros() };
@@ -191,30 +307,37 @@ impl Potential for NavigationFunction {
 #[derive(serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 struct Spec {
-    target: [f64; 2],
+    target: Motion,
     kappa: f64,
     workspace_center: [f64; 2],
     workspace_radius: f64,
     /// (centre, radius) pairs.
     obstacles: Vec<([f64; 2], f64)>,
+    /// One motion per obstacle (absent: fixed).
+    #[serde(default)]
+    motions: Option<Vec<Motion>>,
 }
 
 impl TryFrom<Spec> for NavigationFunction {
     type Error = FieldError;
     fn try_from(s: Spec) -> Result<Self, FieldError> {
-        let obstacles = s.obstacles.into_iter().map(|(c, r)| (c.into(), r)).collect();
-        Self::new(s.target.into(), s.kappa, s.workspace_center.into(), s.workspace_radius, obstacles)
+        let obstacles: Vec<(Vec2, f64)> = s.obstacles.into_iter().map(|(c, r)| (c.into(), r)).collect();
+        let motions = s.motions.unwrap_or_else(|| obstacles.iter().map(|&(c, _)| Motion::Fixed(c)).collect());
+        let nf =
+            Self::new(s.target.start(), s.kappa, s.workspace_center.into(), s.workspace_radius, obstacles)?;
+        nf.moving(s.target, motions)
     }
 }
 
 impl From<NavigationFunction> for Spec {
     fn from(p: NavigationFunction) -> Self {
         Spec {
-            target: p.target.into(),
+            target: p.target,
             kappa: p.kappa,
             workspace_center: p.workspace_center.into(),
             workspace_radius: p.workspace_radius,
             obstacles: p.obstacles.into_iter().map(|(c, r)| (c.into(), r)).collect(),
+            motions: Some(p.motions),
         }
     }
 }

@@ -41,8 +41,7 @@ use serde::{Deserialize, Serialize};
 use self::choice::{Choice, Repicks};
 use self::factorization::Factorization;
 use super::{
-    finite, pos_vel, require_point_dynamic, v2, write_pos_vel, Downlink, Method, MethodError, MethodKind,
-    RobotInit, RobotKinematics, Split, Uplink,
+    finite, v2, Downlink, Layout, Method, MethodError, MethodKind, RobotInit, RobotKinematics, Split, Uplink,
 };
 use crate::problem::Problem;
 use crate::time::Instant;
@@ -87,6 +86,7 @@ pub struct ProjectionParams {
 pub struct Projection {
     params: ProjectionParams,
     n: usize,
+    layout: Layout,
     /// The independent coordinates and when to change them.
     choice: Choice,
     /// `J_d` and everything solved with it.
@@ -109,7 +109,7 @@ impl Projection {
     /// Sets up Method III for `p`; checks σ, the thresholds and a fixed set of independent
     /// coordinates.
     pub fn new(p: &Problem, params: ProjectionParams) -> Result<Self, MethodError> {
-        require_point_dynamic(p, "projection")?;
+        let layout = Layout::new(p, "projection")?;
         let (n, m) = (p.n(), p.formation.len());
         let bad = |name: &'static str, value: String, expected: String| MethodError::Parameter {
             method: "projection",
@@ -178,6 +178,7 @@ impl Projection {
         }
         Ok(Self {
             n,
+            layout,
             choice,
             fact,
             q: vec![Vec2::zeros(); n],
@@ -245,7 +246,7 @@ impl Projection {
     /// Loads positions into `self.q` and the full velocities into `self.v`.
     fn load(&mut self, x: &[f64]) {
         for r in 0..self.n {
-            let (q, v) = pos_vel(x, r);
+            let (q, v) = self.layout.pos_vel(x, r);
             self.q[r] = q;
             (self.v[2 * r], self.v[2 * r + 1]) = (v.x, v.y);
         }
@@ -258,11 +259,11 @@ impl Method for Projection {
     }
 
     fn state_len(&self) -> usize {
-        4 * self.n
+        self.layout.len()
     }
 
     fn slice(&self, robot: usize) -> std::ops::Range<usize> {
-        4 * robot..4 * robot + 4
+        self.layout.slice(robot)
     }
 
     /// Positions as given; velocities projected onto the velocity constraint through the
@@ -274,7 +275,7 @@ impl Method for Projection {
         init: &[RobotInit],
         x: &mut [f64],
     ) -> Result<(), MethodError> {
-        write_pos_vel(init, x);
+        self.layout.write_init(init, x);
         let rcond = self.rcond;
         self.load(x);
         let r = self.project(p, at, false);
@@ -283,8 +284,9 @@ impl Method for Projection {
         // fails with the reason, at step 1, like any other numerical failure of the run.
         if r.is_ok() {
             for r in 0..self.n {
-                x[4 * r + 2] = self.fact.qdot[2 * r];
-                x[4 * r + 3] = self.fact.qdot[2 * r + 1];
+                let o = self.layout.slice(r).start;
+                x[o + 2] = self.fact.qdot[2 * r];
+                x[o + 3] = self.fact.qdot[2 * r + 1];
             }
         }
         Ok(())
@@ -295,7 +297,8 @@ impl Method for Projection {
         let (k, cols) = (self.w.len(), 2 * self.n);
         self.load(x);
         for r in 0..self.n {
-            self.u[r] = finite(p.command(self.q[r]), "potential gradient", r)?;
+            let v = Vec2::new(self.v[2 * r], self.v[2 * r + 1]);
+            self.u[r] = finite(p.command(self.q[r], v, at), "potential gradient", r)?;
         }
         self.project(p, at, true)?;
         let mass = |c: usize| p.robots[c / 2].mass;
@@ -317,9 +320,12 @@ impl Method for Projection {
             }
         }
         self.fact.solve_w(self.params.rcond_min)?;
-        for c in 0..cols {
-            dx[4 * (c / 2) + (c % 2)] = self.fact.qdot[c];
-            dx[4 * (c / 2) + 2 + (c % 2)] = self.fact.accel(&self.choice, c);
+        for r in 0..self.n {
+            let (fact, choice) = (&self.fact, &self.choice);
+            let r_q = Vec2::new(fact.qdot[2 * r], fact.qdot[2 * r + 1]);
+            let r_v = Vec2::new(fact.accel(choice, 2 * r), fact.accel(choice, 2 * r + 1));
+            let slice = self.layout.slice(r);
+            p.robots[r].model.formation_rate(&x[slice.clone()], r_q, r_v, &mut dx[slice]);
         }
         Ok(())
     }
@@ -337,13 +343,7 @@ impl Method for Projection {
         out: &mut [RobotKinematics],
     ) -> Result<(), MethodError> {
         if self.params.independent == Independent::Auto {
-            for (r, o) in out.iter_mut().enumerate().take(self.n) {
-                *o = RobotKinematics {
-                    position: Vec2::new(x[4 * r], x[4 * r + 1]),
-                    velocity: Vec2::new(x[4 * r + 2], x[4 * r + 3]),
-                    heading: None,
-                };
-            }
+            self.layout.kinematics(p, x, out);
             return Ok(());
         }
         // Measuring a state is not an evaluation: keep the rcond of the last right-hand side.
@@ -356,7 +356,7 @@ impl Method for Projection {
             *o = RobotKinematics {
                 position: self.q[r],
                 velocity: Vec2::new(self.fact.qdot[2 * r], self.fact.qdot[2 * r + 1]),
-                heading: None,
+                heading: p.robots[r].model.heading(&x[self.layout.slice(r)]),
             };
         }
         Ok(())
@@ -376,9 +376,9 @@ impl Split for Projection {
         true
     }
 
-    fn uplink(&self, p: &Problem, robot: usize, _at: Instant, local: &[f64]) -> Result<Uplink, MethodError> {
+    fn uplink(&self, p: &Problem, robot: usize, at: Instant, local: &[f64]) -> Result<Uplink, MethodError> {
         let q = Vec2::new(local[0], local[1]);
-        let u = finite(p.command(q), "potential gradient", robot)?;
+        let u = finite(p.command(q, Vec2::new(local[2], local[3]), at), "potential gradient", robot)?;
         Ok(Uplink { q: [q.x, q.y], a: [local[2], local[3]], b: [u.x, u.y] })
     }
 
@@ -428,16 +428,16 @@ impl Split for Projection {
 
     fn local_rate(
         &self,
-        _p: &Problem,
+        p: &Problem,
         robot: usize,
         _at: Instant,
-        _local: &[f64],
+        local: &[f64],
         _up: &[Uplink],
         down: &Downlink,
         rate: &mut [f64],
     ) -> Result<(), MethodError> {
         finite(v2(down.a), "velocity", robot)?;
-        rate[..4].copy_from_slice(&[down.a[0], down.a[1], down.b[0], down.b[1]]);
+        p.robots[robot].model.formation_rate(local, v2(down.a), v2(down.b), rate);
         Ok(())
     }
 }
