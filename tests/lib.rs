@@ -37,3 +37,35 @@ pub fn formation_bin() -> PathBuf {
     assert!(bin.exists(), "{} is missing: build it first (cargo build --workspace)", bin.display());
     bin
 }
+
+/// Runs `formation <args>` pinned to two cores (`taskset -c 0,1`), killing it (and failing) if
+/// it takes longer than `limit`; returns its exit status, stdout and stderr.
+pub fn formation_pinned(
+    args: &[&str],
+    limit: std::time::Duration,
+) -> (std::process::ExitStatus, String, String) {
+    use std::process::{Command, Stdio};
+    let mut child = Command::new("taskset")
+        .arg("-c")
+        .arg("0,1")
+        .arg(formation_bin())
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("taskset and the formation binary run");
+    let t0 = std::time::Instant::now();
+    loop {
+        if let Some(status) = child.try_wait().expect("wait") {
+            let out = child.wait_with_output().expect("output");
+            let text = |b: &[u8]| String::from_utf8_lossy(b).into_owned();
+            return (status, text(&out.stdout), text(&out.stderr));
+        }
+        if t0.elapsed() > limit {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("formation {args:?} did not finish within {limit:?}");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+}

@@ -8,13 +8,22 @@ use formation_tests::config;
 use proptest::prelude::*;
 
 fn base() -> String {
-    std::fs::read_to_string(config("ch7-case2.toml")).expect("configs/ch7-case2.toml")
+    read("ch7-case2.toml")
+}
+
+fn read(name: &str) -> String {
+    std::fs::read_to_string(config(name)).unwrap_or_else(|e| panic!("configs/{name}: {e}"))
 }
 
 /// Applies `from → to` to the base scenario (asserting it applies) and expects rejection with an
 /// issue on `field` whose text contains `needle`.
 fn rejects(from: &str, to: &str, field: &str, needle: &str) {
-    let text = base();
+    rejects_in("ch7-case2.toml", from, to, field, needle);
+}
+
+/// [`rejects`] with `configs/<name>` as the base.
+fn rejects_in(name: &str, from: &str, to: &str, field: &str, needle: &str) {
+    let text = read(name);
     assert!(text.contains(from), "mutation source {from:?} not in the base scenario");
     let text = text.replacen(from, to, 1);
     let err = match Scenario::from_str(&text, Path::new("mutated.toml")) {
@@ -213,6 +222,187 @@ fn a_method_without_parameters_is_rejected() {
     assert!(
         err.to_string().contains("unknown field") || err.to_string().contains("[methods.penalty] is missing"),
         "{err}"
+    );
+}
+
+#[test]
+fn the_new_configs_are_valid() {
+    for name in
+        ["follow-polyline", "follow-polyline-v", "crossing", "unicycle-team", "unicycle-limits", "mixed-team"]
+    {
+        Scenario::load(&config(&format!("{name}.toml"))).unwrap_or_else(|e| panic!("{e}"));
+    }
+}
+
+#[test]
+fn waypoint_times_must_increase() {
+    rejects(
+        "position = [2.5, 2.5]",
+        "waypoints = [[0.0, 2.5, 2.5], [1.0, 2.0, 2.0], [1.0, 1.0, 1.0]]",
+        "target.waypoints[2]",
+        "not after the previous waypoint's t = 1",
+    );
+    rejects_in(
+        "crossing.toml",
+        "center = [0.3, -5.4], radius = 0.6, velocity = [0.0, 0.9]",
+        "radius = 0.6, waypoints = [[2.0, 0.3, -5.4], [1.0, 0.3, 5.0]]",
+        "field.terms[1].disc.waypoints[1]",
+        "not after",
+    );
+}
+
+#[test]
+fn a_path_is_position_and_velocity_or_waypoints() {
+    rejects(
+        "position = [2.5, 2.5]",
+        "position = [2.5, 2.5]\nwaypoints = [[0.0, 2.5, 2.5]]",
+        "target.waypoints",
+        "together with target.position",
+    );
+    rejects(
+        "position = [2.5, 2.5]",
+        "waypoints = [[0.0, 2.5, 2.5]]\nvelocity = [1.0, 0.0]",
+        "target.velocity",
+        "with waypoints",
+    );
+    rejects("position = [2.5, 2.5]", "velocity = [1.0, 0.0]", "target.position", "is missing");
+}
+
+#[test]
+fn velocity_term_gains_must_be_positive() {
+    rejects_in(
+        "follow-polyline-v.toml",
+        "alpha_v = 0.25",
+        "alpha_v = -0.25",
+        "field.terms[0]",
+        "alpha_v = -0.25 must be > 0",
+    );
+    rejects_in(
+        "follow-polyline-v.toml",
+        "alpha_p = 0.5",
+        "alpha_p = 0.0",
+        "field.terms[0]",
+        "alpha_p = 0 must be > 0",
+    );
+}
+
+#[test]
+fn the_velocity_term_needs_a_gradient_drive_and_robots_with_velocities() {
+    rejects_in(
+        "follow-polyline-v.toml",
+        "mode = \"raw\"",
+        "mode = \"search\"",
+        "drive.mode",
+        "velocity term (3.5)",
+    );
+    rejects_in(
+        "follow-polyline-v.toml",
+        "model = \"point_dynamic\"",
+        "model = \"point_kinematic\"",
+        "robots[0].model",
+        "has no velocity",
+    );
+}
+
+#[test]
+fn offset_unicycles_need_a_positive_offset_and_positive_limits() {
+    rejects_in("unicycle-team.toml", "offset = 0.2 ", "offset = 0.0 ", "robots[0].offset", "L → 0");
+    rejects_in(
+        "unicycle-team.toml",
+        "offset = 0.2 ",
+        "offset = -0.2 ",
+        "robots[2].offset",
+        "not a positive distance",
+    );
+    rejects_in("unicycle-team.toml", "offset = 0.2 ", "", "robots[0].offset", "is missing");
+    rejects_in(
+        "unicycle-limits.toml",
+        "max_speed = 1.2 ",
+        "max_speed = 0.0 ",
+        "robots[0].max_speed",
+        "not a positive limit",
+    );
+    rejects_in(
+        "unicycle-limits.toml",
+        "max_turn_rate = 1.5",
+        "max_turn_rate = -1.5",
+        "robots[1].max_turn_rate",
+        "not a positive limit",
+    );
+    rejects_in(
+        "crossing.toml",
+        "position = [-6.288675134594813, -0.5]",
+        "position = [-6.288675134594813, -0.5]\noffset = 0.3",
+        "robots[0].offset",
+        "not used by model",
+    );
+}
+
+#[test]
+fn a_target_path_leaving_the_workspace_is_named_with_its_times() {
+    // At 1 m/s east from (2.5, 2.5) the target crosses r_0 = 6 at x = √(36 − 6.25) = 5.454.
+    rejects(
+        "position = [2.5, 2.5]",
+        "position = [2.5, 2.5]\nvelocity = [1.0, 0.0]",
+        "target.velocity",
+        "from t = 2.955 s to t = 8.000 s",
+    );
+    rejects(
+        "position = [2.5, 2.5]",
+        "position = [2.5, 2.5]\nvelocity = [1.0, 0.0]",
+        "target.velocity",
+        "(4.7)",
+    );
+    // Into the obstacle, then out again.
+    rejects(
+        "position = [2.5, 2.5]",
+        "waypoints = [[0.0, 2.5, 2.5], [4.0, -2.5, -2.5]]",
+        "target.waypoints",
+        "inside obstacle 0",
+    );
+}
+
+#[test]
+fn moving_navigation_obstacles_are_checked_along_the_motion() {
+    // Drifting east at 1 m/s the disc reaches the workspace circle at t = 4.5 s (4.10).
+    rejects(
+        "{ center = [0.0, 0.0], radius = 1.5 }]",
+        "{ center = [0.0, 0.0], radius = 1.5, velocity = [1.0, 0.0] }]",
+        "field.terms[0].obstacles[0]",
+        "from t = 4.500 s to t = 8.000 s",
+    );
+    // Two discs that meet (4.11).
+    rejects(
+        "obstacles = [{ center = [0.0, 0.0], radius = 1.5 }]",
+        "obstacles = [{ center = [0.0, 0.0], radius = 1.5 }, { center = [-4.0, 3.0], radius = 0.5, velocity = [0.5, -0.5] }]",
+        "field.terms[0].obstacles",
+        "(4.11)",
+    );
+    // The workspace itself does not move.
+    rejects(
+        "workspace = { center = [0.0, 0.0], radius = 6.0 }",
+        "workspace = { center = [0.0, 0.0], radius = 6.0, velocity = [1.0, 0.0] }",
+        "field.terms[0].workspace",
+        "fixed",
+    );
+}
+
+#[test]
+fn a_moving_obstacle_on_a_robots_start_is_rejected() {
+    rejects_in(
+        "crossing.toml",
+        "center = [0.3, -5.4], radius = 0.6, velocity = [0.0, 0.9]",
+        "center = [-6.2, -0.6], radius = 0.6, velocity = [0.0, 0.9]",
+        "robots[0].position",
+        "inside the obstacle of field.terms[1] (where it is at t = 0)",
+    );
+    // And a fixed target the obstacle's path runs over.
+    rejects_in(
+        "crossing.toml",
+        "center = [0.3, -5.4], radius = 0.6, velocity = [0.0, 0.9]",
+        "center = [6.0, -5.4], radius = 0.6, velocity = [0.0, 0.9]",
+        "field.terms[1]",
+        "the target at [6.000, 0.000] is inside the obstacle",
     );
 }
 

@@ -96,7 +96,8 @@ struct Interval {
     key: String,
     from: f64,
     to: f64,
-    worst: (f64, String),
+    /// How bad, what, when.
+    worst: (f64, String, f64),
     fix: String,
     /// Still going at the latest step time.
     open: bool,
@@ -114,11 +115,19 @@ impl Timeline {
         if let Some(i) = self.intervals.iter_mut().find(|i| i.open && i.key == key) {
             i.to = t;
             if how_bad > i.worst.0 {
-                i.worst = (how_bad, what);
+                i.worst = (how_bad, what, t);
             }
             return;
         }
-        self.intervals.push(Interval { field, key, from: t, to: t, worst: (how_bad, what), fix, open: true });
+        self.intervals.push(Interval {
+            field,
+            key,
+            from: t,
+            to: t,
+            worst: (how_bad, what, t),
+            fix,
+            open: true,
+        });
     }
 
     /// Closes the intervals not seen at the step time just checked (`seen_now` keys).
@@ -183,9 +192,9 @@ pub(super) fn check_along(
         let when = if i.from == i.to {
             format!("at t = {:.3} s", i.from)
         } else {
-            format!("from t = {:.3} s to t = {:.3} s", i.from, i.to)
+            format!("from t = {:.3} s to t = {:.3} s, worst at t = {:.3} s", i.from, i.to, i.worst.2)
         };
-        c.add(i.field, format!("along the motion, {when}: {} (worst)", i.worst.1), i.fix);
+        c.add(i.field, format!("along the motion, {when}: {}", i.worst.1), i.fix);
     }
 }
 

@@ -1,0 +1,204 @@
+//! The scenarios of moving targets, moving obstacles and wheeled robots: every one reaches its
+//! target (or says why not) under every method, the moving obstacle never touches the team, the
+//! wheel limits are measured, and every one runs under `formation launch` (one process per
+//! robot) computing what `formation run` computes.
+
+use std::path::Path;
+use std::time::Duration;
+
+use formation_core::method::MethodKind;
+use formation_tests::{config, formation_pinned, scenario, simulate};
+
+const CONFIGS: [&str; 6] =
+    ["follow-polyline", "follow-polyline-v", "crossing", "unicycle-team", "unicycle-limits", "mixed-team"];
+const METHODS: [MethodKind; 3] = [MethodKind::Lagrange, MethodKind::Penalty, MethodKind::Projection];
+
+/// Launch tests start whole runs: one at a time.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+#[test]
+fn every_new_config_reaches_its_target_under_every_method() {
+    for name in CONFIGS {
+        let sc = scenario(&format!("{name}.toml"));
+        for kind in METHODS {
+            let out = simulate(&sc, kind);
+            let m = &out.metrics;
+            assert!(out.error.is_none(), "{name} {kind:?}: {:?}", out.error);
+            assert!(
+                m.target_reached,
+                "{name} {kind:?}: centroid {} from the target at the end",
+                m.centroid_distance_final
+            );
+            // Exact formations (I, III) at round-off unless a wheel limit clips; II at its springs.
+            let level = match (kind, name) {
+                (_, "unicycle-limits") => 1.0,
+                (MethodKind::Penalty, _) => 0.05,
+                _ => 1e-13,
+            };
+            assert!(
+                m.formation_error_max < level,
+                "{name} {kind:?}: formation error {:e}",
+                m.formation_error_max
+            );
+            println!(
+                "{name:<18} {:<10}: reached at t = {:.3} s, tracking error max {:.4} final {:.2e}, formation error max {:.2e}{}",
+                kind.name(),
+                m.target_first_reached_t.unwrap_or(f64::NAN),
+                m.tracking_error_max,
+                m.centroid_distance_final,
+                m.formation_error_max,
+                m.clearance_min.map(|c| format!(", clearance min {c:.3}")).unwrap_or_default()
+            );
+        }
+    }
+}
+
+#[test]
+fn the_moving_obstacle_never_touches_the_team() {
+    let sc = scenario("crossing.toml");
+    for kind in METHODS {
+        let m = simulate(&sc, kind).metrics;
+        let c = m.clearance_min.expect("the crossing has an obstacle");
+        // The disc's influence (ρ₀ = 1) holds the robots off by about half of it.
+        assert!(c > 0.3, "{kind:?}: clearance {c}");
+        // It did get in the way: the team arrives later than the 13.2 s it takes without the disc.
+        assert!(m.target_first_reached_t.unwrap() > 15.0, "{kind:?}: {:?}", m.target_first_reached_t);
+    }
+}
+
+#[test]
+fn wheel_limits_are_measured_where_they_bind_and_only_there() {
+    let limited = scenario("unicycle-limits.toml");
+    let free = scenario("unicycle-team.toml");
+    for kind in METHODS {
+        let m = simulate(&limited, kind).metrics;
+        let sat = m.saturation.clone().expect("limits are measured");
+        assert!(sat.samples > 100 && sat.first_t.unwrap() < 1.0, "{kind:?}: {sat:?}");
+        assert!(
+            sat.formation_error_max.unwrap() > 1e-3,
+            "{kind:?}: the clipping shows in the formation: {sat:?}"
+        );
+        assert!(simulate(&free, kind).metrics.saturation.is_none());
+    }
+}
+
+fn summary(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).expect("summary.json"))
+        .expect("json")
+}
+
+/// The columns both runtimes write today: t, every robot's x, y, vx, vy, the formation error and
+/// rcond (the first `4 n + 3` cells of a row).
+fn common_columns(path: &Path, n: usize) -> Vec<String> {
+    std::fs::read_to_string(path)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').take(4 * n + 3).collect::<Vec<_>>().join(","))
+        .collect()
+}
+
+fn launch_and_run(name: &str, kind: MethodKind, work: &Path) -> (std::path::PathBuf, std::path::PathBuf) {
+    let file = config(&format!("{name}.toml"));
+    let file = file.to_str().unwrap();
+    let (mp, sp) =
+        (work.join(format!("mp-{name}-{}", kind.name())), work.join(format!("sp-{name}-{}", kind.name())));
+    let run = format!("tmv{}-{}-{}", std::process::id(), &name[..3], &kind.name()[..1]);
+    let (st, out, err) = formation_pinned(
+        &["launch", file, "--method", kind.name(), "--out", mp.to_str().unwrap(), "--run", &run, "--quiet"],
+        Duration::from_secs(120),
+    );
+    assert!(st.success(), "{name} {kind:?}: {st}\n{out}\n{err}");
+    let (st, _, err) = formation_pinned(
+        &["run", file, "--method", kind.name(), "-q", "--out", sp.to_str().unwrap()],
+        Duration::from_secs(120),
+    );
+    assert!(st.success(), "{err}");
+    (mp, sp)
+}
+
+/// Every new scenario under every method, one process per robot: positions, velocities,
+/// formation error and rcond of every step equal `formation run`'s bit for bit (the files'
+/// shortest round-trip decimals, compared as text), and so does every metric — tracking error,
+/// clearance and wheel-limit saturation included.
+#[test]
+fn every_new_config_runs_under_launch_as_it_runs_in_one_process() {
+    let _serial = SERIAL.lock().unwrap_or_else(|p| p.into_inner());
+    let work = tempfile::tempdir().unwrap();
+    for name in CONFIGS {
+        let n = scenario(&format!("{name}.toml")).problem.n();
+        for kind in METHODS {
+            let (mp, sp) = launch_and_run(name, kind, work.path());
+            let (a, b) = (
+                common_columns(&mp.join("trajectory.csv"), n),
+                common_columns(&sp.join("trajectory.csv"), n),
+            );
+            assert_eq!(a.len(), b.len(), "{name} {kind:?}: rows");
+            assert!(a == b, "{name} {kind:?}: the trajectories differ");
+            let (sm, ss) = (summary(&mp), summary(&sp));
+            assert_eq!(sm["metrics"], ss["metrics"], "{name} {kind:?}: the same metrics, to the bit");
+            assert_eq!(sm["runtime"]["processes"], n + 1);
+        }
+    }
+}
+
+/// The whole trajectory files equal, byte for byte: with the heading columns of the unicycles
+/// and the target and tracking columns of a moving target, on a copy of follow-polyline whose
+/// corner is off the step grid (t = 10.001 s at 2 ms steps, a kink every process must make a
+/// step boundary). Needs the coordinator to write its trajectory with
+/// `TrajectoryWriter::for_problem` and every process to step on `sc.sim.grid(&p.kinks())`.
+#[test]
+#[ignore = "needs the multi-process runtime to use TrajectoryWriter::for_problem and Problem::kinks (issue 14)"]
+fn launch_writes_the_same_file_as_run_headings_and_target_included() {
+    let _serial = SERIAL.lock().unwrap_or_else(|p| p.into_inner());
+    let work = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(config("follow-polyline.toml")).unwrap();
+    let off_grid = text.replace("[10.0, 5.0, 0.0]", "[10.001, 5.0, 0.0]");
+    assert_ne!(off_grid, text);
+    let copy = work.path().join("off-grid.toml");
+    std::fs::write(&copy, off_grid).unwrap();
+    for (file, kinds) in [
+        (config("unicycle-team.toml"), &METHODS[..]),
+        (config("mixed-team.toml"), &METHODS[..]),
+        (copy, &METHODS[..]),
+    ] {
+        for &kind in kinds {
+            let f = file.to_str().unwrap();
+            let (mp, sp) = (
+                work.path().join(format!("mp-{}", kind.name())),
+                work.path().join(format!("sp-{}", kind.name())),
+            );
+            let run = format!("tmf{}-{}", std::process::id(), &kind.name()[..1]);
+            let (st, out, err) = formation_pinned(
+                &[
+                    "launch",
+                    f,
+                    "--method",
+                    kind.name(),
+                    "--out",
+                    mp.to_str().unwrap(),
+                    "--run",
+                    &run,
+                    "--quiet",
+                ],
+                Duration::from_secs(120),
+            );
+            assert!(st.success(), "{f} {kind:?}: {st}\n{out}\n{err}");
+            let (st, _, err) = formation_pinned(
+                &["run", f, "--method", kind.name(), "-q", "--out", sp.to_str().unwrap()],
+                Duration::from_secs(120),
+            );
+            assert!(st.success(), "{err}");
+            let (a, b) = (
+                std::fs::read(mp.join("trajectory.csv")).unwrap(),
+                std::fs::read(sp.join("trajectory.csv")).unwrap(),
+            );
+            assert!(
+                a == b,
+                "{f} {kind:?}: trajectory.csv differs (header {:?})",
+                String::from_utf8_lossy(&a[..a.len().min(200)]).lines().next()
+            );
+            assert_eq!(summary(&mp)["metrics"], summary(&sp)["metrics"]);
+        }
+    }
+}
