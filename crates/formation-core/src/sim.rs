@@ -316,7 +316,7 @@ impl Probe {
                 clearance = Some(clearance.map_or(c, |x| x.min(c)));
             }
             if let (RobotModel::OffsetUnicycle(u), Some(phi)) = (&p.robots[r].model, k.heading) {
-                if u.max_speed.is_some() || u.max_turn_rate.is_some() {
+                if u.is_limited() {
                     let w = u.command(phi, k.velocity);
                     let short = (k.velocity - u.achieved_velocity(phi, k.velocity, &w)).norm();
                     saturation = Some(saturation.map_or(short, |x| x.max(short)));

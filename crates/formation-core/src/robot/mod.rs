@@ -7,7 +7,7 @@ mod offset;
 
 use serde::{Deserialize, Serialize};
 
-pub use offset::{OffsetUnicycle, WheelCommand};
+pub use offset::{OffsetUnicycle, WheelCommand, RESYNC_RATE};
 
 use crate::Vec2;
 

@@ -24,10 +24,22 @@
 //! integrate) goes on: the robot lags its plan and the formation error that results is measured
 //! (`Sample::saturation`). Without clipping the position rate is the planned one exactly, so a
 //! unicycle team computes bit for bit what a point-mass team computes.
+//!
+//! Method III moves positions at its projected `q̇ = S w + η`, and a dependent robot's stored
+//! velocity is a copy that follows `q̇` only along the unclipped flow (its rate `S ẇ + γ` assumes
+//! the positions moved at `q̇`). A robot with limits therefore pulls its stored velocity towards
+//! the planned position rate it is given, at [`RESYNC_RATE`]; under Methods I and II, and for
+//! Method III's independent coordinates, the two are the same number and nothing changes.
 
 use serde::{Deserialize, Serialize};
 
 use crate::Vec2;
+
+/// Rate (1/s) at which a robot with wheel limits pulls its stored velocity towards the planned
+/// position rate when they differ (Method III's dependent coordinates under clipping): a time
+/// constant of 20 ms, short against the motion (metres at about 1 m/s) and at 2 ms steps far inside
+/// DP5's stability region (λ h = 0.1).
+pub const RESYNC_RATE: f64 = 50.0;
 
 /// An offset-point unicycle: the offset `L` and the wheel limits (`None`: unlimited).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -147,13 +159,22 @@ impl OffsetUnicycle {
         }
     }
 
+    /// Whether a wheel limit is set.
+    pub fn is_limited(&self) -> bool {
+        self.max_speed.is_some() || self.max_turn_rate.is_some()
+    }
+
     /// Rate of the state `[p, ṗ, φ]` when the planner asks for the position rate `r_q` and the
-    /// velocity rate `r_v`: `ṗ`'s rate is `r_v`, `p` moves at the achieved velocity, φ̇ = ω.
+    /// velocity rate `r_v`: `ṗ`'s rate is `r_v` (with limits, plus the pull towards `r_q` where
+    /// the stored `ṗ` differs from it, see [`RESYNC_RATE`]), `p` moves at the achieved velocity,
+    /// φ̇ = ω.
     #[inline]
     pub fn rate(&self, s: &[f64], r_q: Vec2, r_v: Vec2, out: &mut [f64]) {
         let phi = s[4];
         let w = self.command(phi, r_q);
         let p_rate = self.achieved_velocity(phi, r_q, &w);
+        let stored = Vec2::new(s[2], s[3]);
+        let r_v = if self.is_limited() && stored != r_q { r_v + (r_q - stored) * RESYNC_RATE } else { r_v };
         out[..5].copy_from_slice(&[p_rate.x, p_rate.y, r_v.x, r_v.y, w.omega_applied]);
     }
 }
