@@ -144,7 +144,7 @@ fn every_new_config_runs_under_launch_as_it_runs_in_one_process() {
 
 /// The whole trajectory files equal, byte for byte: with the heading columns of the unicycles
 /// and the target and tracking columns of a moving target, on a copy of follow-polyline whose
-/// corner is off the step grid (t = 10.001 s at 2 ms steps, a kink every process must make a
+/// corner is off the step grid (t = 20.001 s at 2 ms steps, a kink every process must make a
 /// step boundary). Needs the coordinator to write its trajectory with
 /// `TrajectoryWriter::for_problem` and every process to step on `sc.sim.grid(&p.kinks())`.
 #[test]
@@ -153,7 +153,7 @@ fn launch_writes_the_same_file_as_run_headings_and_target_included() {
     let _serial = SERIAL.lock().unwrap_or_else(|p| p.into_inner());
     let work = tempfile::tempdir().unwrap();
     let text = std::fs::read_to_string(config("follow-polyline.toml")).unwrap();
-    let off_grid = text.replace("[10.0, 5.0, 0.0]", "[10.001, 5.0, 0.0]");
+    let off_grid = text.replace("[20.0, 10.0, 0.0]", "[20.001, 10.0, 0.0]");
     assert_ne!(off_grid, text);
     let copy = work.path().join("off-grid.toml");
     std::fs::write(&copy, off_grid).unwrap();

@@ -212,3 +212,56 @@ fn case1_penalty_follows_the_static_balance_and_breaks_at_the_integrators_limit(
     println!("DP5 limit hω = {limit:.3}; hω = {:.3} at 2e4, {:.3} at 5e4", hw(2e4), hw(5e4));
     assert!(hw(good.value) < limit && limit < hw(bad.value));
 }
+
+/// The section beyond the thesis: every claim of its text holds on the runs. The lag is
+/// k |v_t| / K with and without the velocity term; (3.5) cuts the corner's overshoot and the
+/// settling after the stop; every method's centroid follows the centroid's equation; the disc
+/// never touches the team and delays it; unicycles without limits are the point masses exactly.
+#[test]
+fn the_velocity_term_study_and_the_wheeled_claims_hold() {
+    use formation::report::moving::{self, CROSSING, WHEELED};
+    let scs = moving::scenarios(&repo().join("configs")).expect("scenarios");
+    let s = moving::run(&scs, |_| {}).expect("study");
+    let [plain, with_v] = &s.follow[..] else { panic!("two following cases") };
+    for c in &s.follow {
+        let lag = c.model.lag(c.speed);
+        assert!((c.predicted.lag - lag).abs() < 1e-4, "{}: {} vs {lag}", c.name, c.predicted.lag);
+        for ((r, m), dev) in c.runs.iter().zip(&c.deviation) {
+            println!("{} {}: {m:?}, centroid within {dev:.2e} of the equation", c.name, r.kind.name());
+            assert!(*dev < 1e-6, "{} {}: {dev:e}", c.name, r.kind.name());
+            assert!((m.lag - c.predicted.lag).abs() < 1e-6);
+            assert!((m.overshoot - c.predicted.overshoot).abs() < 1e-6);
+            let (a, b) = (m.settling.expect("settles"), c.predicted.settling.expect("settles"));
+            assert!((a - b).abs() <= 2.0 * scs[0].sim.dt, "{a} vs {b}");
+        }
+    }
+    assert_eq!(plain.model.stiffness, with_v.model.stiffness, "the same position stiffness");
+    // Equal up to what is left of the start's transient under (3.2) (e^(−ζ ω_n 15 s) ≈ 5e-4 of it).
+    assert!((plain.predicted.lag - with_v.predicted.lag).abs() < 1e-4, "the velocity term leaves the lag");
+    assert!(with_v.predicted.overshoot < 0.5 * plain.predicted.overshoot);
+    assert!(with_v.predicted.settling.unwrap() < 0.5 * plain.predicted.settling.unwrap());
+    assert!(plain.model.zeta() < 0.2 && with_v.model.zeta() > 0.9);
+
+    let alone = s.crossing_alone_t.expect("reaches without the disc");
+    for r in &s.crossing {
+        let m = &r.outcome.metrics;
+        assert!(r.outcome.error.is_none() && m.clearance_min.unwrap() > 0.3);
+        assert!(m.target_first_reached_t.unwrap() > alone + 2.0, "{:?} vs {alone}", m.target_first_reached_t);
+    }
+    for (kind, d) in &s.as_points {
+        assert_eq!(*d, 0.0, "{kind:?}: unicycle-team differs from its point masses by {d:e}");
+    }
+    for r in s.wheeled.iter().filter(|r| r.name == WHEELED[1]) {
+        let sat = r.outcome.metrics.saturation.clone().expect("measured");
+        assert!(sat.samples > 0 && sat.formation_error_max.unwrap() > 1e-3, "{sat:?}");
+        assert!(r.outcome.metrics.formation_error_final < 1e-2, "pulled back: {:?}", r.outcome.metrics);
+    }
+    let iii = s
+        .wheeled
+        .iter()
+        .filter(|r| r.name == WHEELED[1])
+        .map(|r| r.outcome.metrics.saturation.clone().unwrap().samples);
+    let counts: Vec<usize> = iii.collect();
+    assert!(counts[2] > counts[0] && counts[2] > counts[1], "Method III clips longest: {counts:?}");
+    let _ = CROSSING;
+}

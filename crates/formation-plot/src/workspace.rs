@@ -5,15 +5,16 @@ use std::path::Path;
 
 use anyhow::Result;
 use plotters::coord::Shift;
-use plotters::element::{Circle, EmptyElement, PathElement, Polygon};
+use plotters::element::{Circle, EmptyElement, PathElement, Polygon, Text};
 use plotters::prelude::{DrawingArea, DrawingBackend};
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use plotters::style::{Color, ShapeStyle, WHITE};
 
 use super::axis::Span;
 use super::clip::{circle, clip_polygon, clip_polyline, thin, Pt};
 use super::color::{contour_color, robot_color, Rgb, INK, OBSTACLE_EDGE, OBSTACLE_FILL};
 use super::contour::Grid;
-use super::frame::{de, draw_frame, FrameSpec};
+use super::frame::{de, draw_frame, FrameSpec, TICK_EM};
 use super::legend::Occupied;
 use super::render::{write_svg_png, Figure, Scale};
 use super::stroke::draw_lines;
@@ -29,6 +30,12 @@ pub enum Obstacle {
 }
 
 impl Obstacle {
+    /// The centre, if finite.
+    fn center(&self) -> Option<Pt> {
+        let (Obstacle::Disc { center, .. } | Obstacle::Rect { center, .. }) = *self;
+        (center[0].is_finite() && center[1].is_finite()).then_some((center[0], center[1]))
+    }
+
     /// The outline as a polygon, empty if the obstacle is not a proper shape.
     fn outline(&self) -> Vec<Pt> {
         match *self {
@@ -45,7 +52,7 @@ impl Obstacle {
 }
 
 /// The workspace figure. See [`workspace`].
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, Default)]
 pub struct WorkspacePlot<'a> {
     pub title: &'a str,
     /// x range, y range. The plot keeps a 1:1 scale (discs are round), shrinking the plotting
@@ -67,6 +74,17 @@ pub struct WorkspacePlot<'a> {
     pub formation_snapshots: &'a [Vec<[f64; 2]>],
     /// Pairs of robot indices into each snapshot.
     pub snapshot_edges: &'a [(usize, usize)],
+    /// Each robot's heading (radians) at each snapshot, parallel to `formation_snapshots`
+    /// (`None` for a robot without one, or empty): a wheeled robot is drawn as a small triangle
+    /// pointing along its heading instead of a dot.
+    pub snapshot_headings: &'a [Vec<Option<f64>>],
+    /// The obstacles that move, where they are at each snapshot (parallel to
+    /// `formation_snapshots`): filled the lighter the earlier, each labelled with its time.
+    pub moving_obstacles: &'a [Vec<Obstacle>],
+    /// The time of each snapshot (labels of `moving_obstacles`).
+    pub snapshot_times: &'a [f64],
+    /// A moving target's path, drawn as a thin grey line ending at `target`.
+    pub target_path: &'a [(f64, f64)],
     pub x_label: &'a str,
     pub y_label: &'a str,
 }
@@ -136,6 +154,36 @@ impl Figure for WorkspaceFigure<'_, '_> {
             }
         }
 
+        // Moving obstacles at the snapshot times, the later the darker, under the fixed ones.
+        let n_snap = p.moving_obstacles.len();
+        for (k, snap) in p.moving_obstacles.iter().enumerate() {
+            let u = (k + 1) as f64 / n_snap as f64;
+            let fill = mix(OBSTACLE_FILL, Rgb(255, 255, 255), 0.75 * (1.0 - u));
+            for o in snap {
+                let poly = clip_polygon(&o.outline(), &view);
+                if poly.is_empty() {
+                    continue;
+                }
+                frame
+                    .chart
+                    .draw_series(std::iter::once(Polygon::new(poly.clone(), fill.filled())))
+                    .map_err(de)?;
+                let mut ring = poly;
+                ring.push(ring[0]);
+                draw_lines(root, &mut frame, &[ring.clone()], OBSTACLE_EDGE.stroke_width(s.stroke(0.8)), s)?;
+                frame.occupied.push(Occupied { line: ring, weight: 3 });
+                if let (Some(t), Some(c)) =
+                    (p.snapshot_times.get(k), o.center().filter(|&c| view.contains(c)))
+                {
+                    let style = s.text(TICK_EM, INK).pos(Pos::new(HPos::Center, VPos::Center));
+                    frame
+                        .chart
+                        .draw_series(std::iter::once(Text::new(format!("{t:.1} s"), c, style)))
+                        .map_err(de)?;
+                }
+            }
+        }
+
         for o in p.obstacles {
             let poly = clip_polygon(&o.outline(), &view);
             if poly.is_empty() {
@@ -163,17 +211,49 @@ impl Figure for WorkspaceFigure<'_, '_> {
         }
         draw_lines(root, &mut frame, &edges, edge_style, s)?;
         frame.occupied.extend(edges.into_iter().map(|line| Occupied { line, weight: 10 }));
-        for snap in p.formation_snapshots {
+        for (i, snap) in p.formation_snapshots.iter().enumerate() {
             for (k, q) in snap.iter().enumerate() {
                 let q = (q[0], q[1]);
                 if view.contains(q) {
                     let color = p.paths.get(k).map_or_else(|| robot_color(k), |s| s.color);
-                    frame
-                        .chart
-                        .draw_series(std::iter::once(Circle::new(q, s.px(3.0), color.filled())))
-                        .map_err(de)?;
+                    let heading = p.snapshot_headings.get(i).and_then(|h| h.get(k).copied().flatten());
+                    match heading.filter(|h| h.is_finite()) {
+                        Some(phi) => {
+                            frame
+                                .chart
+                                .draw_series(std::iter::once(
+                                    EmptyElement::at(q)
+                                        + Polygon::new(wedge(s.px(8.0), phi), color.filled())
+                                        + PathElement::new(
+                                            closed(wedge(s.px(8.0), phi)),
+                                            INK.stroke_width(s.stroke(0.6)),
+                                        ),
+                                ))
+                                .map_err(de)?;
+                        }
+                        None => {
+                            frame
+                                .chart
+                                .draw_series(std::iter::once(Circle::new(q, s.px(3.0), color.filled())))
+                                .map_err(de)?;
+                        }
+                    }
                 }
             }
+        }
+
+        // A moving target's path.
+        let target_style = Rgb(110, 110, 110).stroke_width(s.stroke(1.0));
+        let target_pieces: Vec<Vec<Pt>> = clip_polyline(p.target_path.iter().copied(), &view)
+            .into_iter()
+            .map(|l| thin(l, ppu, tol))
+            .collect();
+        if !target_pieces.is_empty() {
+            draw_lines(root, &mut frame, &target_pieces, target_style, s)?
+                .label("target path")
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + sample_px(s), y)], target_style));
+            frame.labels.push("target path".to_string());
+            frame.occupied.extend(target_pieces.into_iter().map(|line| Occupied { line, weight: 5 }));
         }
 
         // Paths, labelled for the legend.
@@ -273,6 +353,39 @@ const MIN_CONTOUR_PX: f64 = 15.0;
 /// Length of a polyline in backend pixels.
 fn length_px(l: &[Pt], (ux, uy): (f64, f64)) -> f64 {
     l.windows(2).map(|w| ((w[1].0 - w[0].0) * ux).hypot((w[1].1 - w[0].1) * uy)).sum()
+}
+
+/// Length of a legend's line sample, in backend pixels.
+fn sample_px(s: Scale) -> i32 {
+    s.px(22.0)
+}
+
+/// `a` moved towards `b` by the fraction `f`.
+fn mix(a: Rgb, b: Rgb, f: f64) -> Rgb {
+    let m = |x: u8, y: u8| (f64::from(x) + (f64::from(y) - f64::from(x)) * f.clamp(0.0, 1.0)).round() as u8;
+    Rgb(m(a.0, b.0), m(a.1, b.1), m(a.2, b.2))
+}
+
+/// The corners of a triangle of size `r` pixels about the origin pointing along `phi` (radians,
+/// counter-clockwise from +x on a plot of equal scales; pixel y grows downwards): a wheeled
+/// robot's heading.
+fn wedge(r: i32, phi: f64) -> Vec<(i32, i32)> {
+    let r = f64::from(r.max(1));
+    [(1.6, 0.0), (1.0, 2.5), (1.0, -2.5)]
+        .iter()
+        .map(|&(len, da): &(f64, f64)| {
+            let a = phi + da;
+            ((r * len * a.cos()).round() as i32, (-r * len * a.sin()).round() as i32)
+        })
+        .collect()
+}
+
+/// `pts` with its first point repeated at the end.
+fn closed(mut pts: Vec<(i32, i32)>) -> Vec<(i32, i32)> {
+    if let Some(&p) = pts.first() {
+        pts.push(p);
+    }
+    pts
 }
 
 /// A five-pointed star of outer radius `r` pixels about the origin.

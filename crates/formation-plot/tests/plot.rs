@@ -80,6 +80,7 @@ fn demo<'a>(
         snapshot_edges: &[(0, 1), (1, 2), (2, 0)],
         x_label: "x [m]",
         y_label: "y [m]",
+        ..WorkspacePlot::default()
     }
 }
 
@@ -124,6 +125,54 @@ fn workspace_writes_both_files_with_labels_paths_and_contours() {
         lines_with.iter().map(|(c, _)| c).filter(|c| !lines_without.iter().any(|(d, _)| &d == c)).collect();
     assert!(contour_strokes.len() >= 10, "{contour_strokes:?}");
     assert!(contour_strokes.iter().all(|c| !expected.contains(&c.as_str())));
+}
+
+/// `<polygon>` elements filled in `color` (plotters writes `fill="#RRGGBB"`).
+fn polygons_filled(svg: &str, color: &str) -> usize {
+    svg.lines().filter(|l| l.starts_with("<polygon") && l.contains(&format!("fill=\"{color}\""))).count()
+}
+
+#[test]
+fn wheeled_robots_moving_obstacles_and_the_target_path_are_drawn() {
+    let dir = tempfile::tempdir().unwrap();
+    let paths = robot_paths();
+    let at = [0, 100, 199];
+    let snaps: Vec<Vec<[f64; 2]>> =
+        at.iter().map(|&i| paths.iter().map(|p| [p.points[i].0, p.points[i].1]).collect()).collect();
+    // B is wheeled: a triangle at each snapshot instead of a dot; A and C stay dots.
+    let headings: Vec<Vec<Option<f64>>> =
+        at.iter().map(|&i| vec![None, Some(i as f64 / 50.0), None]).collect();
+    let moving: Vec<Vec<Obstacle>> =
+        (0..3).map(|k| vec![Obstacle::Disc { center: [3.0, -3.0 + 2.0 * k as f64], radius: 0.5 }]).collect();
+    let track: Vec<(f64, f64)> = (0..50).map(|i| (-4.0 + 0.1 * i as f64, 0.05 * i as f64)).collect();
+    let plot = WorkspacePlot {
+        snapshot_headings: &headings,
+        moving_obstacles: &moving,
+        snapshot_times: &[0.0, 2.5, 5.0],
+        target_path: &track,
+        ..demo(&paths, &[], &snaps, None)
+    };
+    let stem = dir.path().join("moving");
+    workspace(&plot, &stem).unwrap();
+    let text = svg(&stem.with_extension("svg"));
+    let red = hex(robot_color(1));
+    assert_eq!(polygons_filled(&text, &red), 3, "one triangle per snapshot of B");
+    for t in ["0.0 s", "2.5 s", "5.0 s", "target path"] {
+        assert!(text.contains(t), "the SVG lacks {t:?}");
+    }
+    // The moving obstacle at three times, the later the darker.
+    let fills: Vec<&str> = text
+        .lines()
+        .filter(|l| l.starts_with("<polygon") && !l.contains(&red))
+        .filter_map(|l| l.split("fill=\"").nth(1)?.split('"').next())
+        .collect();
+    assert!(fills.len() >= 3, "{fills:?}");
+    let grey = |c: &str| u8::from_str_radix(&c[1..3], 16).unwrap();
+    assert!(grey(fills[0]) > grey(fills[1]) && grey(fills[1]) > grey(fills[2]), "{fills:?}");
+    // Without headings B is three dots again.
+    let plain = dir.path().join("plain");
+    workspace(&demo(&paths, &[], &snaps, None), &plain).unwrap();
+    assert_eq!(polygons_filled(&svg(&plain.with_extension("svg")), &red), 0);
 }
 
 #[test]
@@ -281,6 +330,10 @@ fn degenerate_workspaces_do_not_panic() {
             snapshot_edges: &[(0, 1), (1, 2), (5, 9)],
             x_label: "",
             y_label: "ÿ [µm] — ∅ 😀",
+            snapshot_headings: &[vec![Some(f64::NAN), None], vec![Some(1.0); 9]],
+            moving_obstacles: &[vec![Obstacle::Disc { center: [f64::NAN, 0.0], radius: 1.0 }]],
+            snapshot_times: &[f64::INFINITY],
+            target_path: &[(f64::NAN, 0.0), (1e300, -1e300)],
         };
         let stem = dir.path().join(format!("w{n}-{}", f.is_some()));
         workspace(&plot, &stem).unwrap_or_else(|e| panic!("{b:?}: {e:#}"));

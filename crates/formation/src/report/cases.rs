@@ -92,6 +92,7 @@ pub fn run(sc: &Scenario, kind: MethodKind, record: bool) -> Result<CaseRun> {
         names: sc.names.clone(),
         pos: vec![Vec::new(); n],
         vel: vec![Vec::new(); n],
+        heading: if sc.problem.has_headings() { vec![Vec::new(); n] } else { Vec::new() },
         ..Trajectory::default()
     };
     let start = Clock::now();
@@ -104,6 +105,14 @@ pub fn run(sc: &Scenario, kind: MethodKind, record: bool) -> Result<CaseRun> {
             }
             tr.formation_error.push(rec.sample.formation_error);
             tr.rcond.push(rec.sample.rcond);
+            for (h, k) in tr.heading.iter_mut().zip(rec.robots) {
+                h.push(k.heading.unwrap_or(f64::NAN));
+            }
+            if !sc.problem.target.is_fixed() {
+                let q = sc.problem.target.position(formation_core::Instant::at(rec.sample.t));
+                tr.target.push([q.x, q.y]);
+                tr.tracking_error.push(rec.sample.centroid_distance);
+            }
         }
     });
     let wall = start.elapsed();

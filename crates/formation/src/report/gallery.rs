@@ -21,6 +21,8 @@ pub enum Place {
     Sweep(u8),
     /// A chapter 5 case (index into CH5).
     Ch5(usize),
+    /// Beyond the thesis: moving targets and obstacles, wheeled robots.
+    Moving,
 }
 
 /// One figure: `figures/<stem>.svg` and `.png`.
@@ -40,7 +42,13 @@ pub fn workspace_stem(run: &CaseRun) -> String {
 }
 
 /// Draws every figure; returns them in report order.
-pub fn draw(res: &Results, ch7: &[Scenario], ch5: &[Scenario], dir: &Path) -> Result<Vec<Fig>> {
+pub fn draw(
+    res: &Results,
+    ch7: &[Scenario],
+    ch5: &[Scenario],
+    moving: &[Scenario],
+    dir: &Path,
+) -> Result<Vec<Fig>> {
     let mut figs = Vec::new();
     let stem = |s: &str| dir.join(s);
     for (k, sc) in ch7.iter().enumerate() {
@@ -144,6 +152,85 @@ pub fn draw(res: &Results, ch7: &[Scenario], ch5: &[Scenario], dir: &Path) -> Re
                         .into(),
             });
         }
+    }
+    figs.extend(draw_moving(res, moving, dir)?);
+    Ok(figs)
+}
+
+/// The figures of the section beyond the thesis (Method I's runs, the tracking errors).
+fn draw_moving(res: &Results, scs: &[Scenario], dir: &Path) -> Result<Vec<Fig>> {
+    use super::moving::{CROSSING, CROSSING_SNAPSHOTS, WHEELED};
+    use formation_core::method::MethodKind;
+    let s = &res.moving;
+    let mut figs = Vec::new();
+    let sc_of = |name: &str| scs.iter().find(|sc| sc.name() == name);
+    let lagrange = |runs: &[CaseRun], name: &str| -> Option<CaseRun> {
+        runs.iter().find(|r| r.name == name && r.kind == MethodKind::Lagrange).cloned()
+    };
+    plots::tracking(&s.follow, &dir.join("follow-tracking"))?;
+    figs.push(Fig {
+        place: Place::Moving,
+        stem: "follow-tracking".into(),
+        caption: "follow-polyline (3.2) and follow-polyline-v (3.5), Method I: the centroid's distance to the \
+                  target against time, and the centroid's equation's, drawn over the run's and hiding it (see the \
+                  text for how close); the corner at 20 s, the stop at 30 s."
+            .into(),
+    });
+    for c in &s.follow {
+        let (Some(sc), Some((run, _))) = (sc_of(&c.name), c.runs.first()) else { continue };
+        let stem = workspace_stem(run);
+        plots::workspace(sc, run, "no thesis figure", &dir.join(&stem))?;
+        figs.push(Fig {
+            place: Place::Moving,
+            stem,
+            caption: format!(
+                "{}, {}: paths over the potential at the end, the target's path (grey), the triangle at five instants.",
+                c.name,
+                label(run.kind)
+            ),
+        });
+    }
+    if let (Some(sc), Some(run)) = (sc_of(CROSSING), lagrange(&s.crossing, CROSSING)) {
+        let stem = workspace_stem(&run);
+        plots::workspace_at(sc, &run, &dir.join(&stem), &CROSSING_SNAPSHOTS)?;
+        figs.push(Fig {
+            place: Place::Moving,
+            stem,
+            caption: format!(
+                "{CROSSING}, {}: the disc where it is at each snapshot (labelled with the time, the later the \
+                 darker), the triangle at the same instants.",
+                label(run.kind)
+            ),
+        });
+    }
+    for name in &WHEELED[..2] {
+        if let (Some(sc), Some(run)) = (sc_of(name), lagrange(&s.wheeled, name)) {
+            let stem = workspace_stem(&run);
+            plots::workspace(sc, &run, "no thesis figure", &dir.join(&stem))?;
+            figs.push(Fig {
+                place: Place::Moving,
+                stem,
+                caption: format!(
+                    "{name}, {}: each unicycle as a triangle along its heading at five instants (positions are \
+                     the offset points).",
+                    label(run.kind)
+                ),
+            });
+        }
+    }
+    let limited: Vec<&CaseRun> = s.wheeled.iter().filter(|r| r.name == WHEELED[1]).collect();
+    if !limited.is_empty() {
+        let stem = format!("{}-error", WHEELED[1]);
+        plots::errors(WHEELED[1], &limited, "no thesis figure", &dir.join(&stem))?;
+        figs.push(Fig {
+            place: Place::Moving,
+            stem,
+            caption: format!(
+                "{}: formation error (7.4) against time per method, log axis: from round-off (I, III) or the \
+                 springs' balance (II) up while the wheels clip.",
+                WHEELED[1]
+            ),
+        });
     }
     Ok(figs)
 }

@@ -55,6 +55,8 @@ pub fn render(res: &Results, figs: &[Fig]) -> String {
     multiproc(&mut md, res);
     ch7_figures(&mut md, res, figs);
     ch5(&mut md, res, figs);
+    let moving: Vec<Fig> = figs.iter().filter(|f| f.place == Place::Moving).cloned().collect();
+    super::moving::render(&mut md, &res.moving, &moving);
     md
 }
 
@@ -89,7 +91,8 @@ fn header(md: &mut String, res: &Results) {
         "Contents: [Table 7-5](#table-7-5-order-of-the-formation-error) · \
          [Table 7-6](#table-7-6-computation-time) · [Table 7-7](#table-7-7-the-methods-compared) · \
          [sweeps](#sweeps-of-k_s-and-σ) · [multi-process runtime](#multi-process-runtime) · \
-         [chapter 7 figures](#chapter-7-case-studies) · [chapter 5](#chapter-5-case-studies)\n\n\
+         [chapter 7 figures](#chapter-7-case-studies) · [chapter 5](#chapter-5-case-studies) · \
+         [beyond the thesis](#beyond-the-thesis-moving-targets-a-moving-obstacle-wheeled-robots)\n\n\
          Table 7-5's caption says \"order of average total formation error\", but its numbers are the ones \
          the text quotes per case, which are maxima, final levels or Method II at its best stiffness; the \
          column \"the thesis's number is\" says which, and ours is compared on the same basis. All three of \

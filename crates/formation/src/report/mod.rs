@@ -11,7 +11,9 @@
 //! - [`cases`]: running a case in memory; [`sweeps`]: the parameter sweeps;
 //! - [`experiments`]: the reruns with one of the thesis's choices put back;
 //! - [`compare`]: our orders beside Table 7-5; [`explain`]: why they differ;
-//! - [`multiproc`]: the multi-process reruns; [`plots`]: the figures; [`markdown`]: report.md.
+//! - [`multiproc`]: the multi-process reruns; [`plots`]: the figures; [`markdown`]: report.md;
+//! - [`moving`]: beyond the thesis — the velocity term (3.5) on a moving target, a moving
+//!   obstacle, wheeled robots.
 
 pub mod cases;
 pub mod compare;
@@ -19,6 +21,7 @@ pub mod experiments;
 pub mod explain;
 pub mod gallery;
 pub mod markdown;
+pub mod moving;
 pub mod multiproc;
 pub mod plots;
 pub mod stability;
@@ -72,6 +75,8 @@ pub struct Results {
     pub reps: usize,
     /// The multi-process reruns (empty when skipped, with the reason).
     pub launches: Result<Vec<LaunchRow>, String>,
+    /// Moving targets, a moving obstacle, wheeled robots.
+    pub moving: moving::Study,
 }
 
 /// What was written.
@@ -135,6 +140,8 @@ pub fn generate(opts: &Options) -> Result<Written> {
     }
 
     let exp = experiments::run(&ch7, |what| say(what))?;
+    let moving_sc = moving::scenarios(&configs)?;
+    let moving = moving::run(&moving_sc, |what| say(what))?;
 
     let reps = if opts.quick { 1 } else { 5 };
     let mut times = Vec::new();
@@ -158,9 +165,9 @@ pub fn generate(opts: &Options) -> Result<Written> {
     let ch5_case6_error =
         ch5.iter().find(|r| r.name == "ch5-case6").map(|r| plots::pair_error(&r.trajectory, 1.0));
     let results =
-        Results { quick: opts.quick, runs, ch5, ch5_case6_error, sweeps, exp, times, reps, launches };
+        Results { quick: opts.quick, runs, ch5, ch5_case6_error, sweeps, exp, times, reps, launches, moving };
     say("figures");
-    let figs = gallery::draw(&results, &ch7, &ch5_sc, &fig_dir)?;
+    let figs = gallery::draw(&results, &ch7, &ch5_sc, &moving_sc, &fig_dir)?;
     say("report.md");
     let text = markdown::render(&results, &figs);
     let report = opts.out.join("report.md");

@@ -8,7 +8,7 @@ use anyhow::Result;
 use super::cases::{label, numeral, CaseRun};
 use super::compare::ROUND_OFF;
 use super::sweeps::Sweep;
-use crate::figures::{error_figure, workspace_figure};
+use crate::figures::{error_figure, workspace_figure, workspace_figure_at};
 use formation_plot::{self as plot, LinePlot, Rgb, Series};
 use formation_runtime::output::Trajectory;
 use formation_scenario::Scenario;
@@ -36,6 +36,53 @@ pub fn workspace(sc: &Scenario, run: &CaseRun, figure: &str, stem: &Path) -> Res
         title.push_str(&format!(" · stopped at t = {:.2} s", e.t));
     }
     workspace_figure(sc, &run.trajectory, &title, stem)
+}
+
+/// [`workspace`] with the snapshots at `times` (a scenario beyond the thesis).
+pub fn workspace_at(sc: &Scenario, run: &CaseRun, stem: &Path, times: &[f64]) -> Result<()> {
+    let title = format!("{} · Method {}", sc.name(), numeral(run.kind));
+    workspace_figure_at(sc, &run.trajectory, &title, stem, Some(times))
+}
+
+/// The tracking error against time of the following cases' Method I runs and their
+/// predictions: `<stem>.svg|png`.
+pub fn tracking(cases: &[super::moving::FollowCase], stem: &Path) -> Result<()> {
+    let mut series = Vec::new();
+    for (k, c) in cases.iter().enumerate() {
+        let Some((run, _)) = c.runs.first() else { continue };
+        let measured: Vec<(f64, f64)> = super::moving::centroid(run)
+            .iter()
+            .zip(run.trajectory.tracking_error.iter())
+            .map(|((t, _), e)| (*t, *e))
+            .collect();
+        series.push(Series {
+            label: format!("{}, Method {}", c.name, numeral(run.kind)),
+            color: VALUES[2 * k % VALUES.len()],
+            points: measured,
+        });
+        let predicted: Vec<(f64, f64)> = c
+            .predicted_path
+            .iter()
+            .zip(&run.trajectory.target)
+            .map(|((t, p), q)| (*t, (p - formation_core::Vec2::new(q[0], q[1])).norm()))
+            .collect();
+        series.push(Series {
+            label: format!("{}, centroid's equation", c.name),
+            color: VALUES[(2 * k + 1) % VALUES.len()],
+            points: predicted,
+        });
+    }
+    plot::lines(
+        &LinePlot {
+            title: "Following a target on a polyline: tracking error",
+            x_label: "t [s]",
+            y_label: "centroid to target [m]",
+            series: &series,
+            log_x: false,
+            log_y: false,
+        },
+        stem,
+    )
 }
 
 /// A copy of a trajectory whose exact-zero formation errors sit at [`ZERO_FLOOR`].
