@@ -2,6 +2,7 @@
 //! while every method (split and centralized form) integrates chapter 7 case 1, and chapter 7
 //! case 1 on the move (a target on waypoints, Ge and Cui's (3.5), a moving obstacle, two offset
 //! unicycles with wheel limits).
+#![allow(unsafe_code)] // the counting global allocator
 
 #[path = "common/case1.rs"]
 mod case1;

@@ -24,9 +24,19 @@ use super::Series;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Obstacle {
     /// A disc.
-    Disc { center: [f64; 2], radius: f64 },
+    Disc {
+        /// Centre.
+        center: [f64; 2],
+        /// Radius.
+        radius: f64,
+    },
     /// An axis-aligned rectangle of `size` (width, height) about `center`.
-    Rect { center: [f64; 2], size: [f64; 2] },
+    Rect {
+        /// Centre.
+        center: [f64; 2],
+        /// Width and height.
+        size: [f64; 2],
+    },
 }
 
 impl Obstacle {
@@ -54,6 +64,7 @@ impl Obstacle {
 /// The workspace figure. See [`workspace`].
 #[derive(Clone, Copy, Default)]
 pub struct WorkspacePlot<'a> {
+    /// Title above the plot.
     pub title: &'a str,
     /// x range, y range. The plot keeps a 1:1 scale (discs are round), shrinking the plotting
     /// area along one axis if the ranges differ.
@@ -85,7 +96,9 @@ pub struct WorkspacePlot<'a> {
     pub snapshot_times: &'a [f64],
     /// A moving target's path, drawn as a thin grey line ending at `target`.
     pub target_path: &'a [(f64, f64)],
+    /// Label of the x axis (with its unit).
     pub x_label: &'a str,
+    /// Label of the y axis (with its unit).
     pub y_label: &'a str,
 }
 
@@ -126,10 +139,7 @@ impl Figure for WorkspaceFigure<'_, '_> {
         let tol = s.k; // one nominal pixel
 
         if let Some(f) = p.contours {
-            let longer = view.x.len().max(view.y.len());
-            let nx = (GRID_NODES * view.x.len() / longer).round().clamp(2.0, GRID_NODES) as usize;
-            let ny = (GRID_NODES * view.y.len() / longer).round().clamp(2.0, GRID_NODES) as usize;
-            let grid = Grid::sample(f, view, nx, ny);
+            let grid = Grid::sample_view(f, view, GRID_NODES);
             let levels = grid.quantile_levels(LEVELS);
             let n = levels.len();
             for (k, &level) in levels.iter().enumerate() {

@@ -7,8 +7,10 @@ use clap::{Parser, Subcommand, ValueEnum};
 use formation::run::{execute, human_summary, RunOptions};
 use formation_core::integrate::Integrator;
 use formation_core::method::MethodKind;
-use formation_runtime::{agent, coordinator, launch, logging, RunSpec};
-use formation_scenario::{Form, Scenario, ScenarioError};
+use formation_ipc::Iceoryx2;
+use formation_runtime::{agent, coordinator, launch, logging, RunId, RunSecret, RunSpec, Termination};
+use formation_runtime::{EXIT_ERROR, EXIT_NUMERICAL, EXIT_REFUSED};
+use formation_scenario::{Form, Overrides, Scenario, ScenarioError};
 
 /// Plan the motion of a team of robots keeping a rigid formation through a field of obstacles.
 ///
@@ -37,6 +39,9 @@ const EXAMPLES: &str = "Examples:
   formation run configs/ch7-case2.toml --method projection --out /tmp/c2
   formation run configs/ch7-case1.toml --method penalty --integrator rk4 --dt 0.0005
   formation plot runs/<run folder>                           # draw a run
+  formation view runs/<run folder>                           # the replay page (HTML)
+  formation export runs/<run folder> --mcap run.mcap         # for Foxglove / Rerun
+  formation summary runs/<run folder>                        # the summary again
   formation validate configs/*.toml
   formation rigidity configs/strip10.toml                    # is the formation rigid?";
 
@@ -48,28 +53,26 @@ enum Command {
     /// t, then x, y, vx, vy of every robot, then the formation error (7.4); summary.json has the
     /// metrics (formation error max/mean/final, constraint residual, centroid distance to the
     /// target, clearance, minimum reciprocal condition number), steps, wall time, and every
-    /// resolved parameter. A progress bar appears on runs longer than a second.
+    /// resolved parameter. Runs longer than a second show their progress on stderr (simulated
+    /// time, steps/s, time left): one line redrawn on a terminal, a plain line every 2 s
+    /// otherwise.
     Run {
         /// Scenario file (TOML; see configs/ and docs/scenario-format.md).
         scenario: PathBuf,
         /// Constrained-dynamics method (default: the scenario's `[scenario].method`).
         #[arg(long, value_enum)]
         method: Option<MethodArg>,
-        /// Fixed-step integrator (default: the scenario's; dp5 is the thesis's ode5).
-        #[arg(long, value_enum)]
-        integrator: Option<IntegratorArg>,
-        /// Step size in seconds (default: the scenario's).
-        #[arg(long)]
-        dt: Option<f64>,
-        /// End time in seconds (default: the scenario's).
-        #[arg(long = "t-final")]
-        t_final: Option<f64>,
+        #[command(flatten)]
+        time: TimeArgs,
         /// Output folder.
         #[arg(long)]
         out: Option<PathBuf>,
-        /// No progress bar, no summary on stdout.
+        /// No progress, no summary on stdout.
         #[arg(long, short)]
         quiet: bool,
+        /// Also write the run as an MCAP recording (see `formation export`).
+        #[arg(long, value_name = "FILE")]
+        mcap: Option<PathBuf>,
         /// Evaluate the split form (what the multi-process runtime computes, default) or the
         /// thesis's centralized matrix form; they agree to round-off.
         #[arg(long, value_enum, default_value = "split")]
@@ -92,6 +95,8 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
         #[command(flatten)]
+        time: TimeArgs,
+        #[command(flatten)]
         rt: RuntimeArgs,
         /// Run id (default: a fresh one from the scenario, method, pid and time).
         #[arg(long)]
@@ -99,6 +104,9 @@ enum Command {
         /// No progress lines.
         #[arg(long, short)]
         quiet: bool,
+        /// Also write the run as an MCAP recording when it ends (see `formation export`).
+        #[arg(long, value_name = "FILE")]
+        mcap: Option<PathBuf>,
     },
     /// One robot of a multi-process run (started by `launch` or scripts/launch.sh).
     Agent {
@@ -117,7 +125,11 @@ enum Command {
         #[arg(long = "log-dir")]
         log_dir: Option<PathBuf>,
         #[command(flatten)]
+        time: TimeArgs,
+        #[command(flatten)]
         rt: RuntimeArgs,
+        #[command(flatten)]
+        secret: SecretArgs,
     },
     /// The coordinator of a multi-process run (started by `launch` or scripts/launch.sh).
     Coordinator {
@@ -133,7 +145,11 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
         #[command(flatten)]
+        time: TimeArgs,
+        #[command(flatten)]
         rt: RuntimeArgs,
+        #[command(flatten)]
+        secret: SecretArgs,
     },
     /// Remove the shared-memory files iceoryx2 keeps of finished or crashed runs.
     ///
@@ -154,6 +170,66 @@ enum Command {
         /// The scenario (default: the file named in the run's summary.json).
         #[arg(long)]
         scenario: Option<PathBuf>,
+    },
+    /// Write a run's replay page: one self-contained HTML file to open in a browser.
+    ///
+    /// The workspace to scale over the potential's contour lines, the obstacles and the target
+    /// (where they are at the cursor's time), every robot with its trail and heading, and the
+    /// formation edges coloured by their length error; play/pause, speed, a time slider and
+    /// single-row steps (← →, space); below, the formation error against time (log axis; click
+    /// to jump). The readout lists every robot's position, velocity and heading from the CSV's
+    /// row nearest the cursor, exactly. A failed run's failure time is marked. Works for `run`
+    /// and `launch` folders; no network, no external script.
+    ///
+    /// Examples:
+    ///   formation view runs/ch7-case2-lagrange-20250101T120000Z      # writes <run>/replay.html
+    ///   formation view /tmp/c2 --html /tmp/c2.html
+    ///   formation view /tmp/copied-run --scenario configs/ch7-case2.toml
+    View {
+        /// A run folder written by `formation run` or `formation launch`.
+        run_dir: PathBuf,
+        /// The page to write (default <RUN_DIR>/replay.html).
+        #[arg(long)]
+        html: Option<PathBuf>,
+        /// The scenario (default: the file named in the run's summary.json).
+        #[arg(long)]
+        scenario: Option<PathBuf>,
+    },
+    /// Write a run as an MCAP recording for Foxglove, Lichtblick or Rerun.
+    ///
+    /// One file with Foxglove's published schemas (protobuf): every robot's pose (`/robots`,
+    /// foxglove.PosesInFrame) and frame transform (`/tf`, world → robot name) at every row, the
+    /// formation edges coloured by length error and the obstacles, target and workspace as scene
+    /// entities (`/formation`, `/world`), formation error, constraint residual and rcond as
+    /// numeric series (`/metrics`), a failure as a log message (`/events`); the scenario file
+    /// and summary.json attached, the run's facts as metadata. Log time is simulated time.
+    ///
+    /// Examples:
+    ///   formation export runs/<run folder> --mcap /tmp/run.mcap
+    ///   formation run configs/ch7-case2.toml --mcap /tmp/c2.mcap       # written when the run ends
+    ///   formation launch configs/ch7-case2.toml --mcap /tmp/c2.mcap    # after the run ends
+    Export {
+        /// A run folder written by `formation run` or `formation launch`.
+        run_dir: PathBuf,
+        /// The MCAP file to write.
+        #[arg(long, value_name = "FILE")]
+        mcap: PathBuf,
+        /// The scenario (default: the file named in the run's summary.json).
+        #[arg(long)]
+        scenario: Option<PathBuf>,
+    },
+    /// Print the summary of a run folder again: what `formation run` prints at the end.
+    ///
+    /// Reads <RUN_DIR>/summary.json (written by `formation run` and `formation launch`, failed
+    /// runs included) and prints status, formation error, residual, distance to the target,
+    /// clearance and conditioning.
+    ///
+    /// Examples:
+    ///   formation summary runs/ch7-case2-lagrange-20250101T120000Z
+    ///   formation summary /tmp/case4        # a failed run: the cause, step and time
+    Summary {
+        /// A run folder.
+        run_dir: PathBuf,
     },
     /// Print the number of robots of a scenario (for scripts).
     Robots {
@@ -222,31 +298,108 @@ enum Command {
     Rigidity(formation::rigidity_cmd::RigidityArgs),
 }
 
+/// Command-line values that replace the scenario's `[time]` (validated with the file's rules).
+#[derive(clap::Args, Debug, Clone, Default)]
+struct TimeArgs {
+    /// Fixed-step integrator (default: the scenario's; dp5 is the thesis's ode5).
+    #[arg(long, value_enum)]
+    integrator: Option<IntegratorArg>,
+    /// Step size in seconds (default: the scenario's).
+    #[arg(long)]
+    dt: Option<f64>,
+    /// End time in seconds (default: the scenario's).
+    #[arg(long = "t-final")]
+    t_final: Option<f64>,
+}
+
+impl TimeArgs {
+    fn overrides(&self) -> Overrides {
+        Overrides {
+            dt: self.dt,
+            t_final: self.t_final,
+            integrator: self.integrator.map(|i| Integrator::from(i).name().to_string()),
+        }
+    }
+}
+
+/// The transports a run can use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum TransportArg {
+    /// iceoryx2 shared memory: every process on this host (the default).
+    Iceoryx2,
+}
+
 /// Options of every process of a multi-process run.
 #[derive(clap::Args, Debug, Clone)]
 struct RuntimeArgs {
+    /// How the processes of the run reach each other.
+    #[arg(long, value_enum, default_value = "iceoryx2")]
+    transport: TransportArg,
     /// How a waiting process waits: `ptb:POLLS:BLOCK` (poll POLLS times with sched_yield, then
     /// block at most BLOCK on the event), `yield:POLLS`, `spin:N`, or `block`.
     #[arg(long, default_value = "ptb:20:5ms")]
-    wait: formation_ipc::WaitStrategy,
-    /// Seconds without the awaited message before the run is declared stuck.
-    #[arg(long, default_value_t = 10.0)]
-    timeout: f64,
+    wait: formation_runtime::WaitStrategy,
+    /// Seconds a process waits for a peer's awaited message before it declares the peer stuck
+    /// (a dead peer is noticed within tens of milliseconds whatever this is). Default 10: long
+    /// enough for a loaded machine to deschedule a process for seconds; at most one day.
+    #[arg(long, default_value = "10", value_parser = parse_timeout)]
+    timeout: std::time::Duration,
+}
+
+/// `--timeout`: a positive, finite number of seconds, at most a day.
+fn parse_timeout(s: &str) -> Result<std::time::Duration, String> {
+    let v: f64 = s.trim().parse().map_err(|_| format!("{s:?} is not a number of seconds"))?;
+    if !(v.is_finite() && v > 0.0 && v <= 86_400.0) {
+        return Err(format!("{s} s: give a number of seconds in (0, 86400]"));
+    }
+    Ok(std::time::Duration::from_secs_f64(v))
+}
+
+/// Where a hand-started process gets the run's secret.
+#[derive(clap::Args, Debug, Clone, Default)]
+struct SecretArgs {
+    /// Read the run's secret (64 hex digits) from this file, which only its owner may read.
+    #[arg(long = "secret-file", conflicts_with = "secret_stdin")]
+    secret_file: Option<PathBuf>,
+    /// Read the run's secret from the first line of standard input (how `launch` hands it over).
+    #[arg(long = "secret-stdin")]
+    secret_stdin: bool,
+}
+
+impl SecretArgs {
+    /// The secret: from the file, from stdin, or (neither given) the run folder's
+    /// `<run>.secret`, which the coordinator creates and agents wait for.
+    fn obtain(&self, run: &RunId, dir: &std::path::Path, create: bool) -> anyhow::Result<RunSecret> {
+        if let Some(f) = &self.secret_file {
+            return Ok(RunSecret::from_file(f)?);
+        }
+        if self.secret_stdin {
+            return Ok(RunSecret::from_stdin()?);
+        }
+        Ok(formation_runtime::secret::in_run_dir(run, dir, create, std::time::Duration::from_secs(30))?)
+    }
 }
 
 impl RuntimeArgs {
-    fn spec(&self, run: &str, scenario: PathBuf, method: Option<MethodArg>) -> anyhow::Result<RunSpec> {
-        let run = formation_ipc::RunId::new(run).map_err(|e| anyhow::anyhow!("--run {run}: {e}"))?;
-        if !(self.timeout.is_finite() && self.timeout > 0.0) {
-            anyhow::bail!("--timeout {}: give a positive number of seconds", self.timeout);
-        }
-        Ok(RunSpec {
-            run,
+    fn spec(
+        &self,
+        run: &RunId,
+        scenario: PathBuf,
+        method: Option<MethodArg>,
+        time: &TimeArgs,
+        secret: RunSecret,
+        termination: Termination,
+    ) -> RunSpec {
+        RunSpec {
+            run: run.clone(),
             scenario,
+            overrides: time.overrides(),
             method: method.map(Into::into),
             wait: self.wait,
-            timeout: std::time::Duration::from_secs_f64(self.timeout),
-        })
+            timeout: self.timeout,
+            secret,
+            termination,
+        }
     }
 }
 
@@ -320,18 +473,22 @@ impl From<IntegratorArg> for Integrator {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match &cli.command {
-        Command::Agent { scenario, run, robot, method, log_dir, rt } => {
-            return process_role(rt.spec(run, scenario.clone(), *method), |spec| {
-                let dir = log_dir.clone().unwrap_or_else(|| PathBuf::from("runs").join(spec.run.as_str()));
-                logging::to_file(&dir.join(format!("agent-{robot}.log")))?;
-                agent::run(spec, *robot)
+        Command::Agent { scenario, run, robot, method, log_dir, time, rt, secret } => {
+            return role(run, log_dir.as_deref(), &format!("agent-{robot}.log"), |run, dir, termination| {
+                let secret = secret.obtain(run, dir, false)?;
+                let spec = rt.spec(run, scenario.clone(), *method, time, secret, termination);
+                match rt.transport {
+                    TransportArg::Iceoryx2 => agent::run(&Iceoryx2, &spec, *robot),
+                }
             });
         }
-        Command::Coordinator { scenario, run, method, out, rt } => {
-            return process_role(rt.spec(run, scenario.clone(), *method), |spec| {
-                let dir = out.clone().unwrap_or_else(|| PathBuf::from("runs").join(spec.run.as_str()));
-                logging::to_file(&dir.join("coordinator.log"))?;
-                coordinator::run(spec, &dir)
+        Command::Coordinator { scenario, run, method, out, time, rt, secret } => {
+            return role(run, out.as_deref(), "coordinator.log", |run, dir, termination| {
+                let secret = secret.obtain(run, dir, true)?;
+                let spec = rt.spec(run, scenario.clone(), *method, time, secret, termination);
+                match rt.transport {
+                    TransportArg::Iceoryx2 => coordinator::run(&Iceoryx2, &spec, dir),
+                }
             });
         }
         _ => {}
@@ -344,13 +501,11 @@ fn main() -> ExitCode {
         .with_writer(std::io::stderr)
         .init();
     match cli.command {
-        Command::Run { scenario, method, integrator, dt, t_final, out, quiet, form } => {
+        Command::Run { scenario, method, time, out, quiet, form, mcap } => {
             let opts = RunOptions {
                 scenario,
                 method: method.map(Into::into),
-                integrator: integrator.map(Into::into),
-                dt,
-                t_final,
+                overrides: time.overrides(),
                 out,
                 quiet,
                 form: form.into(),
@@ -360,34 +515,50 @@ fn main() -> ExitCode {
                     if !quiet {
                         print!("{}", human_summary(&r));
                     }
+                    if let Some(file) = &mcap {
+                        if let Err(e) = export_mcap(&r.out_dir, file, quiet) {
+                            return report(e);
+                        }
+                    }
                     if let Some(e) = &r.outcome.error {
                         eprintln!("error: the run stopped at {e}");
-                        return ExitCode::from(3);
+                        return ExitCode::from(EXIT_NUMERICAL);
                     }
                     ExitCode::SUCCESS
                 }
                 Err(e) => report(e),
             }
         }
-        Command::Launch { scenario, method, out, rt, run, quiet } => {
+        Command::Launch { scenario, method, out, time, rt, run, quiet, mcap } => {
             // The processes load the scenario themselves; its warnings are shown here once.
-            if let Some(w) = Scenario::load(&scenario).ok().and_then(|sc| sc.warning_text()) {
+            if let Some(w) =
+                Scenario::load_with(&scenario, &time.overrides()).ok().and_then(|sc| sc.warning_text())
+            {
                 eprintln!("{w}");
             }
-            let run = match run.as_deref().map(formation_ipc::RunId::new).transpose() {
+            let run = match run.as_deref().map(RunId::new).transpose() {
                 Ok(r) => r,
                 Err(e) => return report(anyhow::anyhow!("--run: {e}")),
             };
+            let termination = match Termination::install() {
+                Ok(t) => t,
+                Err(e) => return report(anyhow::anyhow!("cannot install the signal handler: {e}")),
+            };
             let opts = launch::LaunchOptions {
                 scenario,
+                overrides: time.overrides(),
                 method: method.map(Into::into),
                 out,
                 run,
                 wait: rt.wait,
-                timeout: std::time::Duration::from_secs_f64(rt.timeout.max(0.001)),
+                timeout: rt.timeout,
                 quiet,
+                exe: None,
             };
-            match launch::launch(&opts) {
+            let launched = match rt.transport {
+                TransportArg::Iceoryx2 => launch::launch(&Iceoryx2, &opts, &termination),
+            };
+            match launched {
                 Ok(l) => {
                     let summary = formation_runtime::output::Summary::read(&l.out);
                     if let Ok(s) = &summary {
@@ -422,13 +593,20 @@ fn main() -> ExitCode {
                             l.out.display()
                         );
                     }
+                    // The recording is made from the run folder once the run has ended.
+                    if let (Some(file), Ok(_)) = (&mcap, &summary) {
+                        if let Err(e) = export_mcap(&l.out, file, quiet) {
+                            let code = report(e);
+                            return if l.status == 0 { code } else { ExitCode::from(l.status) };
+                        }
+                    }
                     ExitCode::from(l.status)
                 }
                 Err(e) => report(e),
             }
         }
         Command::Purge { run } => match run {
-            Some(r) => match formation_ipc::RunId::new(&r)
+            Some(r) => match RunId::new(&r)
                 .map_err(anyhow::Error::from)
                 .and_then(|id| formation_ipc::purge_run_files(&id).map_err(anyhow::Error::from))
             {
@@ -463,6 +641,32 @@ fn main() -> ExitCode {
                 Err(e) => report(e),
             }
         }
+        Command::View { run_dir, html, scenario } => {
+            let html = html.unwrap_or_else(|| run_dir.join("replay.html"));
+            match formation::replay::view::view(&run_dir, scenario.as_deref(), &html) {
+                Ok(()) => {
+                    println!("{}", html.display());
+                    ExitCode::SUCCESS
+                }
+                Err(e) => report(e),
+            }
+        }
+        Command::Export { run_dir, mcap, scenario } => {
+            match formation::replay::mcap::export(&run_dir, scenario.as_deref(), &mcap) {
+                Ok(()) => {
+                    println!("{}", mcap.display());
+                    ExitCode::SUCCESS
+                }
+                Err(e) => report(e),
+            }
+        }
+        Command::Summary { run_dir } => match formation_runtime::output::Summary::read(&run_dir) {
+            Ok(s) => {
+                print!("{}", s.human(&run_dir));
+                ExitCode::SUCCESS
+            }
+            Err(e) => report(e),
+        },
         Command::Robots { scenario } => match Scenario::load(&scenario) {
             Ok(sc) => {
                 println!("{}", sc.problem.n());
@@ -470,7 +674,7 @@ fn main() -> ExitCode {
             }
             Err(e) => {
                 eprintln!("error: {e}");
-                ExitCode::from(2)
+                ExitCode::from(EXIT_REFUSED)
             }
         },
         Command::Agent { .. } | Command::Coordinator { .. } => unreachable!("handled above"),
@@ -497,7 +701,7 @@ fn main() -> ExitCode {
                 }
             }
             if bad {
-                ExitCode::from(2)
+                ExitCode::from(EXIT_REFUSED)
             } else {
                 ExitCode::SUCCESS
             }
@@ -532,23 +736,48 @@ fn main() -> ExitCode {
     }
 }
 
+/// `--mcap FILE` of `run` and `launch`: the recording of the finished run in `dir`.
+fn export_mcap(dir: &std::path::Path, file: &std::path::Path, quiet: bool) -> anyhow::Result<()> {
+    formation::replay::mcap::export(dir, None, file)?;
+    if !quiet {
+        println!("recording: {}", file.display());
+    }
+    Ok(())
+}
+
 fn report(e: anyhow::Error) -> ExitCode {
     if let Some(se) = e.downcast_ref::<ScenarioError>() {
         eprintln!("error: {se}");
-        return ExitCode::from(2);
+        // A bad --dt/--t-final/--integrator is a bad option (1), anything else a bad file (2).
+        return ExitCode::from(if se.is_options_only() { EXIT_ERROR } else { EXIT_REFUSED });
     }
     eprintln!("error: {e:#}");
-    ExitCode::from(1)
+    ExitCode::from(EXIT_ERROR)
 }
 
-/// Runs an agent or coordinator: its log goes to its own file; errors before the log exists go
-/// to stderr (which the launcher appends to the same file).
-fn process_role(spec: anyhow::Result<RunSpec>, f: impl FnOnce(&RunSpec) -> anyhow::Result<u8>) -> ExitCode {
-    let spec = match spec {
-        Ok(s) => s,
-        Err(e) => return report(e),
+/// Runs an agent or coordinator of run `run`: its log goes to `<dir>/<log>` (dir: the given
+/// folder or runs/<run id>/); errors before the log exists go to stderr (which the launcher
+/// appends to the same file).
+fn role(
+    run: &str,
+    dir: Option<&std::path::Path>,
+    log: &str,
+    f: impl FnOnce(&RunId, &std::path::Path, Termination) -> anyhow::Result<u8>,
+) -> ExitCode {
+    let run = match RunId::new(run) {
+        Ok(r) => r,
+        Err(e) => return report(anyhow::anyhow!("--run {run}: {e}")),
     };
-    match f(&spec) {
+    let dir = dir.map(PathBuf::from).unwrap_or_else(|| PathBuf::from("runs").join(run.as_str()));
+    // SIGINT/SIGTERM are the runtime's from here on: they end waits, never the process mid-write.
+    let termination = match Termination::install() {
+        Ok(t) => t,
+        Err(e) => return report(anyhow::anyhow!("cannot install the signal handler: {e}")),
+    };
+    let r = formation_runtime::output::create_run_dir(&dir)
+        .and_then(|()| logging::to_file(&dir.join(log)))
+        .and_then(|()| f(&run, &dir, termination));
+    match r {
         Ok(code) => ExitCode::from(code),
         Err(e) => {
             tracing::error!("{e:#}");
