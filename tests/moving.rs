@@ -98,17 +98,23 @@ fn common_columns(path: &Path, n: usize) -> Vec<String> {
         .collect()
 }
 
-fn launch_and_run(name: &str, kind: MethodKind, work: &Path) -> (std::path::PathBuf, std::path::PathBuf) {
-    let file = config(&format!("{name}.toml"));
+/// Runs scenario `file` under `kind` with `formation launch` and with `formation run`; returns
+/// their output folders (below `work`, named after `tag`).
+fn launch_and_run(
+    file: &Path,
+    tag: &str,
+    kind: MethodKind,
+    work: &Path,
+) -> (std::path::PathBuf, std::path::PathBuf) {
     let file = file.to_str().unwrap();
     let (mp, sp) =
-        (work.join(format!("mp-{name}-{}", kind.name())), work.join(format!("sp-{name}-{}", kind.name())));
-    let run = format!("tmv{}-{}-{}", std::process::id(), &name[..3], &kind.name()[..1]);
+        (work.join(format!("mp-{tag}-{}", kind.name())), work.join(format!("sp-{tag}-{}", kind.name())));
+    let run = format!("tmv{}-{}-{}", std::process::id(), tag, &kind.name()[..1]);
     let (st, out, err) = formation_pinned(
         &["launch", file, "--method", kind.name(), "--out", mp.to_str().unwrap(), "--run", &run, "--quiet"],
         Duration::from_secs(120),
     );
-    assert!(st.success(), "{name} {kind:?}: {st}\n{out}\n{err}");
+    assert!(st.success(), "{file} {kind:?}: {st}\n{out}\n{err}");
     let (st, _, err) = formation_pinned(
         &["run", file, "--method", kind.name(), "-q", "--out", sp.to_str().unwrap()],
         Duration::from_secs(120),
@@ -128,7 +134,7 @@ fn every_new_config_runs_under_launch_as_it_runs_in_one_process() {
     for name in CONFIGS {
         let n = scenario(&format!("{name}.toml")).problem.n();
         for kind in METHODS {
-            let (mp, sp) = launch_and_run(name, kind, work.path());
+            let (mp, sp) = launch_and_run(&config(&format!("{name}.toml")), &name[..3], kind, work.path());
             let (a, b) = (
                 common_columns(&mp.join("trajectory.csv"), n),
                 common_columns(&sp.join("trajectory.csv"), n),
@@ -157,47 +163,15 @@ fn launch_writes_the_same_file_as_run_headings_and_target_included() {
     assert_ne!(off_grid, text);
     let copy = work.path().join("off-grid.toml");
     std::fs::write(&copy, off_grid).unwrap();
-    for (file, kinds) in [
-        (config("unicycle-team.toml"), &METHODS[..]),
-        (config("mixed-team.toml"), &METHODS[..]),
-        (copy, &METHODS[..]),
-    ] {
-        for &kind in kinds {
-            let f = file.to_str().unwrap();
-            let (mp, sp) = (
-                work.path().join(format!("mp-{}", kind.name())),
-                work.path().join(format!("sp-{}", kind.name())),
-            );
-            let run = format!("tmf{}-{}", std::process::id(), &kind.name()[..1]);
-            let (st, out, err) = formation_pinned(
-                &[
-                    "launch",
-                    f,
-                    "--method",
-                    kind.name(),
-                    "--out",
-                    mp.to_str().unwrap(),
-                    "--run",
-                    &run,
-                    "--quiet",
-                ],
-                Duration::from_secs(120),
-            );
-            assert!(st.success(), "{f} {kind:?}: {st}\n{out}\n{err}");
-            let (st, _, err) = formation_pinned(
-                &["run", f, "--method", kind.name(), "-q", "--out", sp.to_str().unwrap()],
-                Duration::from_secs(120),
-            );
-            assert!(st.success(), "{err}");
+    for (k, file) in [config("unicycle-team.toml"), config("mixed-team.toml"), copy].iter().enumerate() {
+        for kind in METHODS {
+            let (mp, sp) = launch_and_run(file, &format!("f{k}"), kind, work.path());
             let (a, b) = (
                 std::fs::read(mp.join("trajectory.csv")).unwrap(),
                 std::fs::read(sp.join("trajectory.csv")).unwrap(),
             );
-            assert!(
-                a == b,
-                "{f} {kind:?}: trajectory.csv differs (header {:?})",
-                String::from_utf8_lossy(&a[..a.len().min(200)]).lines().next()
-            );
+            let header = String::from_utf8_lossy(&a).lines().next().map(str::to_string);
+            assert!(a == b, "{} {kind:?}: trajectory.csv differs (launch header {header:?})", file.display());
             assert_eq!(summary(&mp)["metrics"], summary(&sp)["metrics"]);
         }
     }

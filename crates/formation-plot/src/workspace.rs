@@ -14,7 +14,7 @@ use super::axis::Span;
 use super::clip::{circle, clip_polygon, clip_polyline, thin, Pt};
 use super::color::{contour_color, robot_color, Rgb, INK, OBSTACLE_EDGE, OBSTACLE_FILL};
 use super::contour::Grid;
-use super::frame::{de, draw_frame, FrameSpec, TICK_EM};
+use super::frame::{de, draw_frame, Frame, FrameSpec, TICK_EM};
 use super::legend::Occupied;
 use super::render::{write_svg_png, Figure, Scale};
 use super::stroke::draw_lines;
@@ -170,18 +170,9 @@ impl Figure for WorkspaceFigure<'_, '_> {
             let u = (k + 1) as f64 / n_snap as f64;
             let fill = mix(OBSTACLE_FILL, Rgb(255, 255, 255), 0.75 * (1.0 - u));
             for o in snap {
-                let poly = clip_polygon(&o.outline(), &view);
-                if poly.is_empty() {
+                if !draw_obstacle(root, &mut frame, o, fill, 0.8, 3, s)? {
                     continue;
                 }
-                frame
-                    .chart
-                    .draw_series(std::iter::once(Polygon::new(poly.clone(), fill.filled())))
-                    .map_err(de)?;
-                let mut ring = poly;
-                ring.push(ring[0]);
-                draw_lines(root, &mut frame, &[ring.clone()], OBSTACLE_EDGE.stroke_width(s.stroke(0.8)), s)?;
-                frame.occupied.push(Occupied { line: ring, weight: 3 });
                 if let (Some(t), Some(c)) =
                     (p.snapshot_times.get(k), o.center().filter(|&c| view.contains(c)))
                 {
@@ -195,19 +186,7 @@ impl Figure for WorkspaceFigure<'_, '_> {
         }
 
         for o in p.obstacles {
-            let poly = clip_polygon(&o.outline(), &view);
-            if poly.is_empty() {
-                continue;
-            }
-            frame
-                .chart
-                .draw_series(std::iter::once(Polygon::new(poly.clone(), OBSTACLE_FILL.filled())))
-                .map_err(de)?;
-            let mut ring = poly;
-            ring.push(ring[0]);
-            let ring = vec![ring];
-            draw_lines(root, &mut frame, &ring, OBSTACLE_EDGE.stroke_width(s.stroke(1.0)), s)?;
-            frame.occupied.extend(ring.into_iter().map(|line| Occupied { line, weight: 5 }));
+            draw_obstacle(root, &mut frame, o, OBSTACLE_FILL, 1.0, 5, s)?;
         }
 
         // Formation polygons, then the robots' positions on them.
@@ -355,6 +334,30 @@ impl Figure for WorkspaceFigure<'_, '_> {
         }
         Ok(())
     }
+}
+
+/// Fills obstacle `o`, clipped to the view, in `fill` and outlines it `edge` nominal pixels wide
+/// (legend placement avoids it with `weight`); false if none of it is in view.
+fn draw_obstacle<'a, DB: DrawingBackend + 'a>(
+    root: &DrawingArea<DB, Shift>,
+    frame: &mut Frame<'a, DB>,
+    o: &Obstacle,
+    fill: Rgb,
+    edge: f64,
+    weight: usize,
+    s: Scale,
+) -> Result<bool> {
+    let poly = clip_polygon(&o.outline(), &frame.view);
+    if poly.is_empty() {
+        return Ok(false);
+    }
+    frame.chart.draw_series(std::iter::once(Polygon::new(poly.clone(), fill.filled()))).map_err(de)?;
+    let mut ring = poly;
+    ring.push(ring[0]);
+    let ring = vec![ring];
+    draw_lines(root, frame, &ring, OBSTACLE_EDGE.stroke_width(s.stroke(edge)), s)?;
+    frame.occupied.extend(ring.into_iter().map(|line| Occupied { line, weight }));
+    Ok(true)
 }
 
 /// Open contour pieces shorter than this (nominal pixels) are not drawn.

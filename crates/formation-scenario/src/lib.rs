@@ -232,7 +232,7 @@ impl Scenario {
             }])
         })?;
         overrides.apply(&mut file);
-        let parts = validate::validate(&file, check_default_method).map_err(|mut issues: Vec<Issue>| {
+        let mut s = validate::validate(&file, check_default_method).map_err(|mut issues: Vec<Issue>| {
             for i in &mut issues {
                 if let Some(opt) = overrides.option_of(&i.field) {
                     i.field = format!("{opt} (replacing {})", i.field);
@@ -241,7 +241,6 @@ impl Scenario {
             }
             err(issues)
         })?;
-        let mut s = Scenario::from(parts);
         s.path = path.to_path_buf();
         let mut hashed = text.as_bytes().to_vec();
         hashed.extend_from_slice(overrides.fingerprint().as_bytes());

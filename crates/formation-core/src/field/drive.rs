@@ -79,7 +79,7 @@ impl Drive {
     pub fn command<P: Potential + ?Sized>(&self, field: &P, q: Vec2) -> Vec2 {
         match *self {
             Drive::Search { k_f, angles, step } => search(|p| field.value(p), q, k_f, angles, step),
-            _ => self.from_gradient(field.gradient(q)),
+            _ => self.gradient_law(field.gradient(q)),
         }
     }
 
@@ -96,7 +96,7 @@ impl Drive {
                 if let Some(gv) = field.velocity_gradient_at(v, at) {
                     g += gv;
                 }
-                self.from_gradient(g)
+                self.gradient_law(g)
             }
         }
     }
@@ -104,7 +104,7 @@ impl Drive {
     /// u from the gradient g: −k_f g (Raw) or −k_f g/√(‖g‖² + ε²) (Unit); Search is not a
     /// gradient law (0).
     #[inline]
-    fn from_gradient(&self, g: Vec2) -> Vec2 {
+    fn gradient_law(&self, g: Vec2) -> Vec2 {
         match *self {
             Drive::Raw { k_f } => g * -k_f,
             Drive::Unit { k_f, epsilon } => {

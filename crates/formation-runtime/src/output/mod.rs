@@ -6,8 +6,8 @@ mod summary;
 
 pub use read::{read_trajectory, Trajectory};
 pub use summary::{
-    ChoiceSummary, CoordinatorReport, HandshakeEntry, IndependentSummary, Parameters, ProjectionSummary,
-    RepickSummary, Resolved, RunFailure, RunForm, RunStatus, RuntimeSummary, Summary,
+    saturation_text, ChoiceSummary, CoordinatorReport, HandshakeEntry, IndependentSummary, Parameters,
+    ProjectionSummary, RepickSummary, Resolved, RunFailure, RunForm, RunStatus, RuntimeSummary, Summary,
 };
 
 use std::fs::File;

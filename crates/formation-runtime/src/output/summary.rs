@@ -405,15 +405,7 @@ impl Summary {
                 ),
             );
         }
-        if let Some(sat) = &m.saturation {
-            let text = match (sat.first_t, sat.formation_error_max) {
-                (Some(t), Some(e)) => format!(
-                    "clipped at {} of {} samples from t = {t:.3} s; velocity shortfall max {:.3e} m/s; formation \
-                     error since the first clip max {e:.3e} (before it the offset points move as point masses)",
-                    sat.samples, m.samples, sat.shortfall_max
-                ),
-                _ => "never clipped: the offset points moved exactly as point masses".to_string(),
-            };
+        if let Some(text) = saturation_text(m) {
             line(&mut out, "wheel limits", text);
         }
         if let Some(c) = m.clearance_min {
@@ -435,6 +427,20 @@ impl Summary {
             .as_ref()
             .is_some_and(|f| f.target.velocity.is_some() || f.target.waypoints.is_some())
     }
+}
+
+/// What wheel limits did in a run, in words (`None` without limits): how often and from when
+/// they clipped, the largest velocity shortfall and the formation error from the first clip on.
+pub fn saturation_text(m: &Metrics) -> Option<String> {
+    let sat = m.saturation.as_ref()?;
+    Some(match (sat.first_t, sat.formation_error_max) {
+        (Some(t), Some(e)) => format!(
+            "clipped at {} of {} samples from t = {t:.3} s; velocity shortfall max {:.3} m/s; formation error \
+             from the first clip on max {e:.3e}",
+            sat.samples, m.samples, sat.shortfall_max
+        ),
+        _ => "never clipped: the offset points moved exactly as point masses".to_string(),
+    })
 }
 
 fn coordinate_names(list: &[usize], names: &[String]) -> Vec<String> {

@@ -10,11 +10,10 @@ mod motion;
 mod robots;
 
 use formation_core::field::FieldError;
-use formation_core::formation::rigidity::RigidityReport;
 use formation_core::formation::Formation;
 use formation_core::grid::TimeGrid;
 use formation_core::integrate::Integrator;
-use formation_core::method::{LagrangeParams, MethodKind, PenaltyParams, ProjectionParams, RobotInit};
+use formation_core::method::MethodKind;
 use formation_core::problem::Problem;
 use formation_core::sim::SimConfig;
 use formation_core::Vec2;
@@ -114,7 +113,8 @@ pub fn parse_integrator(s: &str) -> Option<Integrator> {
 
 /// Validates a parsed file; `check_default_method` = false leaves out whether the scenario's
 /// default method can run it (`formation rigidity` wants the verdict regardless).
-pub(super) fn validate(file: &ScenarioFile, check_default_method: bool) -> Result<ValidParts, Vec<Issue>> {
+/// The scenario's `path`, `hash` and `file` are left for the caller.
+pub(super) fn validate(file: &ScenarioFile, check_default_method: bool) -> Result<Scenario, Vec<Issue>> {
     let mut c = Check { issues: Vec::new() };
     let default_method = scenario(&mut c, &file.scenario);
     let integrator = time(&mut c, &file.time);
@@ -157,7 +157,10 @@ pub(super) fn validate(file: &ScenarioFile, check_default_method: bool) -> Resul
         divergence_limit: file.limits.divergence,
         target_tolerance: file.target.tolerance,
     };
-    Ok(ValidParts {
+    Ok(Scenario {
+        path: Default::default(),
+        file: None,
+        hash: 0,
         problem,
         init: robots.init,
         sim,
@@ -209,7 +212,6 @@ fn time(c: &mut Check, t: &TimeCfg) -> Option<Integrator> {
             "use \"euler\", \"heun\", \"rk3\", \"rk4\" or \"dp5\"",
         );
     }
-    // Target and field.
     integrator
 }
 
@@ -254,42 +256,6 @@ impl IssueSink for Check {
 impl IssueSink for Vec<Issue> {
     fn issue(&mut self, field: impl Into<String>, problem: impl Into<String>, fix: impl Into<String>) {
         self.push(Issue { field: field.into(), problem: problem.into(), fix: fix.into() })
-    }
-}
-
-/// What validation produces.
-pub(super) struct ValidParts {
-    pub problem: Problem,
-    pub init: Vec<RobotInit>,
-    pub sim: SimConfig,
-    pub default_method: MethodKind,
-    pub lagrange: Option<LagrangeParams>,
-    pub penalty: Option<PenaltyParams>,
-    pub projection: Option<ProjectionParams>,
-    pub names: Vec<String>,
-    pub warnings: Vec<Issue>,
-    pub rigidity: Option<RigidityReport>,
-    pub edges_from_shape: bool,
-}
-
-impl From<ValidParts> for Scenario {
-    fn from(p: ValidParts) -> Self {
-        Scenario {
-            path: Default::default(),
-            file: None,
-            hash: 0,
-            problem: p.problem,
-            init: p.init,
-            sim: p.sim,
-            default_method: p.default_method,
-            lagrange: p.lagrange,
-            penalty: p.penalty,
-            projection: p.projection,
-            names: p.names,
-            warnings: p.warnings,
-            rigidity: p.rigidity,
-            edges_from_shape: p.edges_from_shape,
-        }
     }
 }
 

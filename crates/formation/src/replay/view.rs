@@ -150,13 +150,12 @@ impl PageData {
     pub fn new(run: &RunData) -> PageData {
         let (sc, tr) = (&run.scenario, &run.trajectory);
         // The moving obstacles wherever they go during the run (every 100th row and the last).
-        let moving: Vec<formation_plot::Obstacle> = tr
-            .t
-            .iter()
-            .step_by(100)
-            .chain(tr.t.last())
-            .flat_map(|&t| crate::figures::moving_obstacles(sc, t))
-            .collect();
+        let moving: Vec<formation_plot::Obstacle> =
+            tr.t.iter()
+                .step_by(100)
+                .chain(tr.t.last())
+                .flat_map(|&t| crate::figures::moving_obstacles(sc, t))
+                .collect();
         let ([x0, x1], [y0, y1]) = crate::figures::bounds(sc, &[tr], &moving);
         let field = &sc.problem.field;
         let potential = |x: f64, y: f64| {

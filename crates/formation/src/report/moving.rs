@@ -15,7 +15,6 @@ use std::path::Path;
 use anyhow::{bail, Context, Result};
 use formation_core::field::{Drive, Term};
 use formation_core::method::MethodKind;
-use formation_core::metrics::Metrics;
 use formation_core::motion::Motion;
 use formation_core::robot::RobotModel;
 use formation_core::{Instant, Vec2};
@@ -306,23 +305,6 @@ pub fn run(scs: &[Scenario], mut progress: impl FnMut(&str)) -> Result<Study> {
     Ok(Study { follow, crossing, crossing_alone_t, wheeled, as_points })
 }
 
-/// A run's wheel-limit line for the table: samples clipped, shortfall, formation error after.
-fn limits_cell(m: &Metrics) -> String {
-    match &m.saturation {
-        None => "no limits".into(),
-        Some(s) => match (s.first_t, s.formation_error_max) {
-            (Some(t), Some(e)) => format!(
-                "clipped at {} of {} samples from t = {t:.3} s; velocity shortfall max {:.3} m/s; formation error from the first clip on, max {}",
-                s.samples,
-                m.samples,
-                s.shortfall_max,
-                super::markdown::sci(e)
-            ),
-            _ => "never clipped".into(),
-        },
-    }
-}
-
 fn seconds(s: Option<f64>) -> String {
     s.map_or("never".into(), |s| format!("{s:.2} s"))
 }
@@ -489,7 +471,7 @@ pub fn render(md: &mut String, s: &Study, figs: &[super::gallery::Fig]) {
             r.ending(),
             m.target_first_reached_t.map_or("never".into(), |t| format!("t = {t:.3} s")),
             sci(m.formation_error_max),
-            limits_cell(m)
+            formation_runtime::output::saturation_text(m).unwrap_or_else(|| "no limits".into())
         );
     }
     let limited: Vec<&CaseRun> = s.wheeled.iter().filter(|r| r.name == WHEELED[1]).collect();
