@@ -87,17 +87,6 @@ fn summary(dir: &Path) -> serde_json::Value {
         .expect("json")
 }
 
-/// The columns both runtimes write today: t, every robot's x, y, vx, vy, the formation error and
-/// rcond (the first `4 n + 3` cells of a row).
-fn common_columns(path: &Path, n: usize) -> Vec<String> {
-    std::fs::read_to_string(path)
-        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
-        .lines()
-        .skip(1)
-        .map(|l| l.split(',').take(4 * n + 3).collect::<Vec<_>>().join(","))
-        .collect()
-}
-
 /// Runs scenario `file` under `kind` with `formation launch` and with `formation run`; returns
 /// their output folders (below `work`, named after `tag`).
 fn launch_and_run(
@@ -123,39 +112,15 @@ fn launch_and_run(
     (mp, sp)
 }
 
-/// Every new scenario under every method, one process per robot: positions, velocities,
-/// formation error and rcond of every step equal `formation run`'s bit for bit (the files'
-/// shortest round-trip decimals, compared as text), and so does every metric — tracking error,
-/// clearance and wheel-limit saturation included.
+/// Every new scenario under every method, one process per robot, writes the trajectory file
+/// `formation run` writes, byte for byte (the shortest round-trip decimals of every double):
+/// positions, velocities, formation error and rcond, a moving target's and the tracking columns,
+/// the unicycles' heading columns; and every metric equals to the bit — tracking error,
+/// clearance and wheel-limit saturation included. Also on a copy of follow-polyline whose corner
+/// is off the step grid (t = 20.001 s at 2 ms steps): a kink every process must make a step
+/// boundary (every process steps on the problem's kinks, target and obstacles included).
 #[test]
 fn every_new_config_runs_under_launch_as_it_runs_in_one_process() {
-    let _serial = SERIAL.lock().unwrap_or_else(|p| p.into_inner());
-    let work = tempfile::tempdir().unwrap();
-    for name in CONFIGS {
-        let n = scenario(&format!("{name}.toml")).problem.n();
-        for kind in METHODS {
-            let (mp, sp) = launch_and_run(&config(&format!("{name}.toml")), &name[..3], kind, work.path());
-            let (a, b) = (
-                common_columns(&mp.join("trajectory.csv"), n),
-                common_columns(&sp.join("trajectory.csv"), n),
-            );
-            assert_eq!(a.len(), b.len(), "{name} {kind:?}: rows");
-            assert!(a == b, "{name} {kind:?}: the trajectories differ");
-            let (sm, ss) = (summary(&mp), summary(&sp));
-            assert_eq!(sm["metrics"], ss["metrics"], "{name} {kind:?}: the same metrics, to the bit");
-            assert_eq!(sm["runtime"]["processes"], n + 1);
-        }
-    }
-}
-
-/// The whole trajectory files equal, byte for byte: with the heading columns of the unicycles
-/// and the target and tracking columns of a moving target, on a copy of follow-polyline whose
-/// corner is off the step grid (t = 20.001 s at 2 ms steps, a kink every process must make a
-/// step boundary). Needs the coordinator to write its trajectory with
-/// `TrajectoryWriter::for_problem` and every process to step on `sc.sim.grid(&p.kinks())`.
-#[test]
-#[ignore = "needs the multi-process runtime to use TrajectoryWriter::for_problem and Problem::kinks (issue 14)"]
-fn launch_writes_the_same_file_as_run_headings_and_target_included() {
     let _serial = SERIAL.lock().unwrap_or_else(|p| p.into_inner());
     let work = tempfile::tempdir().unwrap();
     let text = std::fs::read_to_string(config("follow-polyline.toml")).unwrap();
@@ -163,7 +128,10 @@ fn launch_writes_the_same_file_as_run_headings_and_target_included() {
     assert_ne!(off_grid, text);
     let copy = work.path().join("off-grid.toml");
     std::fs::write(&copy, off_grid).unwrap();
-    for (k, file) in [config("unicycle-team.toml"), config("mixed-team.toml"), copy].iter().enumerate() {
+    let files: Vec<std::path::PathBuf> =
+        CONFIGS.iter().map(|name| config(&format!("{name}.toml"))).chain([copy]).collect();
+    for (k, file) in files.iter().enumerate() {
+        let n = formation_scenario::Scenario::load(file).unwrap_or_else(|e| panic!("{e}")).problem.n();
         for kind in METHODS {
             let (mp, sp) = launch_and_run(file, &format!("f{k}"), kind, work.path());
             let (a, b) = (
@@ -172,7 +140,14 @@ fn launch_writes_the_same_file_as_run_headings_and_target_included() {
             );
             let header = String::from_utf8_lossy(&a).lines().next().map(str::to_string);
             assert!(a == b, "{} {kind:?}: trajectory.csv differs (launch header {header:?})", file.display());
-            assert_eq!(summary(&mp)["metrics"], summary(&sp)["metrics"]);
+            let (sm, ss) = (summary(&mp), summary(&sp));
+            assert_eq!(
+                sm["metrics"],
+                ss["metrics"],
+                "{} {kind:?}: the same metrics, to the bit",
+                file.display()
+            );
+            assert_eq!(sm["runtime"]["processes"], n + 1);
         }
     }
 }

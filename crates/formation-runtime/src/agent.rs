@@ -451,7 +451,7 @@ impl<'a> Agent<'a> {
         let all = self.peers();
         link.check_peers(&all).map_err(|g| PeerFault::Gone { role: g.peer.role, evidence: g.evidence })?;
         let start = Clock::now();
-        let mut grid = sc.sim.grid(p.formation.kinks());
+        let mut grid = sc.sim.grid(&p.kinks());
         let mut stepper = Stepper::new(sc.sim.integrator, self.local.len());
         self.record(link, 0, sc.sim.t0)?;
         let mut step: u64 = 0;

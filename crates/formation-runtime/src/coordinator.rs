@@ -118,7 +118,7 @@ struct Book<'a> {
 impl<'a> Book<'a> {
     fn new(sc: &Scenario, method: &'a mut dyn Split) -> Self {
         let p = &sc.problem;
-        let last = sc.sim.grid(p.formation.kinks()).planned_steps() as u64;
+        let last = sc.sim.grid(&p.kinks()).planned_steps() as u64;
         let x = vec![0.0; method.state_len()];
         Self {
             method,
@@ -308,8 +308,7 @@ impl<'s, 'b> Coordinator<'s, 'b> {
             info!(robot = h.robot, name = %h.name, pid = h.pid, instance = format!("{:016x}", h.instance), "agent admitted");
         }
         std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
-        let headings = self.sc.problem.robots.iter().any(|r| r.model.state_len() == 3);
-        let mut traj = TrajectoryWriter::create(out, &self.sc.names, headings)?;
+        let mut traj = TrajectoryWriter::for_problem(out, &self.sc.names, &self.sc.problem)?;
         let members: Vec<Admitted> =
             hellos.iter().map(|h| Admitted { robot: h.robot, instance: h.instance }).collect();
         if let Err(e) = self.send_control(link, &Control::Start { members, coordinator: self.me.instance }) {
@@ -773,7 +772,7 @@ impl<'s, 'b> Coordinator<'s, 'b> {
         }
         if method.has_coordinator() {
             let tab = sc.sim.integrator.tableau();
-            let mut grid = sc.sim.grid(p.formation.kinks());
+            let mut grid = sc.sim.grid(&p.kinks());
             let mut step: u64 = 0;
             while let Some((t0, t1)) = grid.next_step() {
                 step += 1;
