@@ -131,14 +131,27 @@ fn every_new_config_runs_under_launch_as_it_runs_in_one_process() {
     let files: Vec<std::path::PathBuf> =
         CONFIGS.iter().map(|name| config(&format!("{name}.toml"))).chain([copy]).collect();
     for (k, file) in files.iter().enumerate() {
-        let n = formation_scenario::Scenario::load(file).unwrap_or_else(|e| panic!("{e}")).problem.n();
+        let sc = formation_scenario::Scenario::load(file).unwrap_or_else(|e| panic!("{e}"));
+        let n = sc.problem.n();
+        // The columns the file must have: a moving target's, and a heading per robot of a team
+        // with a wheeled robot (every robot's, NaN for point masses).
+        let mut want: Vec<String> = Vec::new();
+        if !sc.problem.target.is_fixed() {
+            want.push(",formation_error,rcond,target.x,target.y,tracking_error".into());
+        }
+        if sc.problem.has_headings() {
+            want.push(sc.names.iter().map(|r| format!(",{r}.phi")).collect());
+        }
         for kind in METHODS {
             let (mp, sp) = launch_and_run(file, &format!("f{k}"), kind, work.path());
             let (a, b) = (
                 std::fs::read(mp.join("trajectory.csv")).unwrap(),
                 std::fs::read(sp.join("trajectory.csv")).unwrap(),
             );
-            let header = String::from_utf8_lossy(&a).lines().next().map(str::to_string);
+            let header = String::from_utf8_lossy(&a).lines().next().unwrap_or_default().to_string();
+            for w in &want {
+                assert!(header.contains(w.as_str()), "{}: header {header:?} lacks {w:?}", file.display());
+            }
             assert!(a == b, "{} {kind:?}: trajectory.csv differs (launch header {header:?})", file.display());
             let (sm, ss) = (summary(&mp), summary(&sp));
             assert_eq!(
