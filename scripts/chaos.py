@@ -26,7 +26,8 @@ import tempfile
 import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-EXE = os.path.join(ROOT, "target", "release", "formation")
+# FORMATION_EXE: a copy of the binary, so that a rebuild during a long chaos run cannot mix versions.
+EXE = os.environ.get("FORMATION_EXE", os.path.join(ROOT, "target", "release", "formation"))
 DOCUMENTED = {0, 1, 2, 3, 4, 130}
 # (scenario, methods it runs under): chapter 5 case 5 has no [formation], so only `free`.
 SCENARIOS = [

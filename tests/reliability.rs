@@ -616,3 +616,37 @@ fn a_quiet_launch_still_prints_its_failure() {
         assert!(err.contains("error") && err.contains("singular"), "{cmd}: {err:?}");
     }
 }
+
+/// An output folder on a file system too small for the trajectory is refused before the first
+/// step, by `run` and `launch`, saying how much is needed (a 256 KiB tmpfs in a private mount
+/// namespace).
+#[test]
+fn an_output_folder_too_small_is_refused_before_the_run() {
+    let _serial = serial();
+    let probe = Command::new("unshare").args(["--mount", "true"]).status();
+    if !probe.is_ok_and(|s| s.success()) {
+        println!("skipped: this machine cannot make a mount namespace (unshare --mount)");
+        return;
+    }
+    let work = tempfile::tempdir().unwrap();
+    let small = work.path().join("small");
+    std::fs::create_dir_all(&small).unwrap();
+    for cmd in ["run", "launch"] {
+        let script = format!(
+            "mount -t tmpfs -o size=256k tmpfs '{}' && exec '{}' {cmd} '{}' --method penalty --quiet --out '{}/out'",
+            small.display(),
+            formation_bin().display(),
+            config("ch7-case1.toml").display(),
+            small.display()
+        );
+        let child = Command::new("unshare")
+            .args(["--mount", "--propagation", "private", "sh", "-c", &script])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let (st, _, err) = finish(child, Duration::from_secs(60));
+        assert_eq!(st.code(), Some(1), "{cmd}: {err}");
+        assert!(err.contains("needs up to") && err.contains("MiB free"), "{cmd}: {err}");
+    }
+}

@@ -52,22 +52,11 @@ pub fn shm_needed(plan: &CoordinatorPlan) -> u64 {
     bytes + 2 * services * SERVICE_OVERHEAD
 }
 
-/// Free bytes of the file system at `path` for an unprivileged writer.
-#[allow(unsafe_code)] // statvfs
-fn free_bytes(path: &str) -> Option<u64> {
-    let c = std::ffi::CString::new(path).ok()?;
-    let mut s: libc::statvfs = unsafe { std::mem::zeroed() };
-    // SAFETY: statvfs writes into the struct we own; the path is a valid C string.
-    if unsafe { libc::statvfs(c.as_ptr(), &mut s) } != 0 {
-        return None;
-    }
-    Some(s.f_bavail as u64 * s.f_frsize as u64)
-}
 
 /// Refuses a run whose shared memory would not fit in `/dev/shm`.
 pub fn check_shm(plan: &CoordinatorPlan) -> Result<(), TransportError> {
     let need = shm_needed(plan);
-    match free_bytes(SHM_DIR) {
+    match formation_runtime::space::free_bytes(std::path::Path::new(SHM_DIR)) {
         Some(free) if free < need => Err(TransportError::Resources(format!(
             "a run of {} robots needs about {:.1} MiB of shared memory in {SHM_DIR}, which has {:.1} MiB free: \
              remove what fills it (`formation purge` removes the leftovers of crashed runs) or enlarge it \

@@ -25,6 +25,7 @@ pub mod progress;
 pub mod protocol;
 pub mod rlimit;
 pub mod secret;
+pub mod space;
 pub mod transport;
 pub mod wait;
 

@@ -6,8 +6,8 @@ mod summary;
 
 pub use read::{read_trajectory, Trajectory};
 pub use summary::{
-    ChoiceSummary, CoordinatorReport, HandshakeEntry, IndependentSummary, Parameters, ProjectionSummary,
-    RepickSummary, Resolved, RunFailure, RunForm, RunStatus, RuntimeSummary, Summary,
+    saturation_text, ChoiceSummary, CoordinatorReport, HandshakeEntry, IndependentSummary, Parameters,
+    ProjectionSummary, RepickSummary, Resolved, RunFailure, RunForm, RunStatus, RuntimeSummary, Summary,
 };
 
 use std::fs::File;
@@ -16,7 +16,10 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use formation_core::method::RobotKinematics;
+use formation_core::motion::Motion;
+use formation_core::problem::Problem;
 use formation_core::sim::Record;
+use formation_core::{Instant, Vec2};
 
 /// UTC timestamp `YYYYMMDDTHHMMSSZ` from the system clock.
 pub fn timestamp() -> String {
@@ -75,27 +78,34 @@ pub fn write_f64(out: &mut impl std::fmt::Write, x: f64) -> std::fmt::Result {
 /// How many bytes of rows the writer gathers before it writes them (always whole rows).
 const WRITE_CHUNK: usize = 1 << 16;
 
-/// Streams the trajectory to CSV: `t`, then `x, y, vx, vy` of every robot, then the formation
-/// error, then `rcond` (reciprocal condition number of the matrix the method factored in the
-/// step's last evaluation; empty for methods that factor nothing), then the heading of every
-/// robot when any robot has one (NaN for the others). Values are written by [`write_f64`], so
-/// the file holds the computed doubles exactly. The file only ever receives whole rows, so a
-/// writer that is killed leaves a file that ends on a row boundary.
+/// Streams the trajectory to CSV: `t`, then `x, y, vx, vy` of every robot (an offset unicycle's
+/// offset point and its planned velocity), then the formation error, then `rcond` (reciprocal
+/// condition number of the matrix the method factored in the step's last evaluation; empty for
+/// methods that factor nothing), then — when the target moves — `target.x, target.y` and
+/// `tracking_error` (the robots' centroid's distance to it), then — when some robot has a
+/// heading — the heading `<name>.phi` of every robot (NaN for those without one). Values are
+/// written by [`write_f64`], so the file holds the computed doubles exactly. The file only ever
+/// receives whole rows, so a writer that is killed leaves a file that ends on a row boundary.
 pub struct TrajectoryWriter {
     file: File,
     buf: String,
     path: PathBuf,
     headings: bool,
+    /// The target, when it moves.
+    target: Option<Motion>,
 }
 
 /// Robot names are written into the header as they are; validation allows only characters that
 /// need no quoting in CSV (see `formation_scenario`).
-fn header(names: &[String], headings: bool) -> String {
+fn header(names: &[String], headings: bool, target: bool) -> String {
     let mut h = String::from("t");
     for n in names {
         h.push_str(&format!(",{n}.x,{n}.y,{n}.vx,{n}.vy"));
     }
     h.push_str(",formation_error,rcond");
+    if target {
+        h.push_str(",target.x,target.y,tracking_error");
+    }
     if headings {
         for n in names {
             h.push_str(&format!(",{n}.phi"));
@@ -106,13 +116,24 @@ fn header(names: &[String], headings: bool) -> String {
 }
 
 impl TrajectoryWriter {
-    /// Creates `dir/trajectory.csv` with its header.
+    /// Creates `dir/trajectory.csv` for a run of `p` (robots named `names`): heading columns if
+    /// a robot has a heading, target and tracking columns if the target moves.
+    pub fn for_problem(dir: &Path, names: &[String], p: &Problem) -> Result<Self> {
+        let target = (!p.target.is_fixed()).then(|| p.target.clone());
+        Self::open(dir, names, p.has_headings(), target)
+    }
+
+    /// Creates `dir/trajectory.csv` with its header, without target columns.
     pub fn create(dir: &Path, names: &[String], headings: bool) -> Result<Self> {
+        Self::open(dir, names, headings, None)
+    }
+
+    fn open(dir: &Path, names: &[String], headings: bool, target: Option<Motion>) -> Result<Self> {
         let path = dir.join("trajectory.csv");
         let mut file = File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
-        file.write_all(header(names, headings).as_bytes())
+        file.write_all(header(names, headings, target.is_some()).as_bytes())
             .with_context(|| format!("cannot write {}", path.display()))?;
-        Ok(Self { file, buf: String::with_capacity(WRITE_CHUNK + 4096), path, headings })
+        Ok(Self { file, buf: String::with_capacity(WRITE_CHUNK + 4096), path, headings, target })
     }
 
     /// Appends one row.
@@ -128,7 +149,6 @@ impl TrajectoryWriter {
         formation_error: f64,
         rcond: Option<f64>,
     ) -> Result<()> {
-        use std::fmt::Write as _;
         let b = &mut self.buf;
         // Writing into a String cannot fail.
         let _ = write_f64(b, t);
@@ -144,10 +164,23 @@ impl TrajectoryWriter {
         if let Some(r) = rcond {
             let _ = write_f64(b, r);
         }
+        if let Some(target) = &self.target {
+            // As the probe measures it: the centroid, and the target where it is at t.
+            let mut centroid = Vec2::zeros();
+            for k in robots {
+                centroid += k.position;
+            }
+            centroid /= robots.len() as f64;
+            let q = target.position(Instant::at(t));
+            for v in [q.x, q.y, (centroid - q).norm()] {
+                b.push(',');
+                let _ = write_f64(b, v);
+            }
+        }
         if self.headings {
             for k in robots {
                 b.push(',');
-                let _ = write!(b, "{}", k.heading.unwrap_or(f64::NAN));
+                let _ = write_f64(b, k.heading.unwrap_or(f64::NAN));
             }
         }
         b.push('\n');

@@ -406,6 +406,19 @@ impl Summary {
             "target",
             format!("centroid {:.4} from it at t = {:.3} s: {reached}", m.centroid_distance_final, m.t_final),
         );
+        if self.target_moves() {
+            line(
+                &mut out,
+                "tracking error",
+                format!(
+                    "max {:.4} (t = {:.3} s), final {:.4} (centroid to the moving target)",
+                    m.tracking_error_max, m.tracking_error_max_t, m.centroid_distance_final
+                ),
+            );
+        }
+        if let Some(text) = saturation_text(m) {
+            line(&mut out, "wheel limits", text);
+        }
         if let Some(c) = m.clearance_min {
             line(&mut out, "clearance", format!("min {c:.4}"));
         }
@@ -415,6 +428,30 @@ impl Summary {
         line(&mut out, "outputs", format!("{}/ (trajectory.csv, summary.json)", out_dir.display()));
         out
     }
+}
+
+impl Summary {
+    /// Whether the scenario's target moves (a `velocity` or `waypoints` in `[target]`).
+    pub fn target_moves(&self) -> bool {
+        self.parameters
+            .scenario
+            .as_ref()
+            .is_some_and(|f| f.target.velocity.is_some() || f.target.waypoints.is_some())
+    }
+}
+
+/// What wheel limits did in a run, in words (`None` without limits): how often and from when
+/// they clipped, the largest velocity shortfall and the formation error from the first clip on.
+pub fn saturation_text(m: &Metrics) -> Option<String> {
+    let sat = m.saturation.as_ref()?;
+    Some(match (sat.first_t, sat.formation_error_max) {
+        (Some(t), Some(e)) => format!(
+            "clipped at {} of {} samples from t = {t:.3} s; velocity shortfall max {:.3} m/s; formation error \
+             from the first clip on max {e:.3e}",
+            sat.samples, m.samples, sat.shortfall_max
+        ),
+        _ => "never clipped: the offset points moved exactly as point masses".to_string(),
+    })
 }
 
 fn coordinate_names(list: &[usize], names: &[String]) -> Vec<String> {

@@ -4,8 +4,9 @@
 //! The page's data is the JSON object `RUN` ([`PageData`]):
 //! - `data`: every number of `trajectory.csv`, exact (base64 of little-endian f64, column-major
 //!   in the CSV's column order: `t`, `x, y, vx, vy` per robot, formation error, rcond with NaN
-//!   for an empty cell, then the headings if the file has them). The readout shows the row
-//!   nearest the cursor from these; only the trails are drawn from every k-th row.
+//!   for an empty cell, then the headings if the file has them; a moving target's columns are
+//!   left out, `world` carries the target). The readout shows the row nearest the cursor from
+//!   these; only the trails are drawn from every k-th row.
 //! - `world`: target and obstacles as keyframes ([`super::Keyframe`]: from time `t` on), from
 //!   [`super::world_at`] at every row and kept where they change; `edges` with their scheduled
 //!   lengths as knots (`c(t)` linear between, held outside), for the edge colours.
@@ -148,7 +149,14 @@ impl PageData {
     /// The page data of a run.
     pub fn new(run: &RunData) -> PageData {
         let (sc, tr) = (&run.scenario, &run.trajectory);
-        let ([x0, x1], [y0, y1]) = crate::figures::bounds(sc, &[tr]);
+        // The moving obstacles wherever they go during the run (every 100th row and the last).
+        let moving: Vec<formation_plot::Obstacle> =
+            tr.t.iter()
+                .step_by(100)
+                .chain(tr.t.last())
+                .flat_map(|&t| crate::figures::moving_obstacles(sc, t))
+                .collect();
+        let ([x0, x1], [y0, y1]) = crate::figures::bounds(sc, &[tr], &moving);
         let field = &sc.problem.field;
         let potential = |x: f64, y: f64| {
             let q = Vec2::new(x, y);

@@ -43,12 +43,12 @@ pub struct Keyframe {
     pub world: WorldState,
 }
 
-/// The scenario's target and obstacles at time `t`. Today they are fixed, so this is the same at
-/// every `t`; scenarios with moving obstacles or targets answer here, and the page and the
-/// recording follow.
-pub fn world_at(sc: &Scenario, _t: f64) -> WorldState {
-    let (obstacles, _) = crate::figures::obstacles(sc);
-    let target = sc.problem.target;
+/// The scenario's target and obstacles at time `t`: the fixed obstacles first, then the moving
+/// ones where they are at `t`; the target where its trajectory puts it at `t`.
+pub fn world_at(sc: &Scenario, t: f64) -> WorldState {
+    let (mut obstacles, _) = crate::figures::obstacles(sc);
+    obstacles.extend(crate::figures::moving_obstacles(sc, t));
+    let target = sc.problem.target.position(formation_core::Instant::at(t));
     WorldState {
         target: [target.x, target.y],
         obstacles: obstacles

@@ -103,6 +103,7 @@ pub fn run_observed(
         names: sc.names.clone(),
         pos: vec![Vec::new(); n],
         vel: vec![Vec::new(); n],
+        heading: if sc.problem.has_headings() { vec![Vec::new(); n] } else { Vec::new() },
         ..Trajectory::default()
     };
     let start = Clock::now();
@@ -115,12 +116,21 @@ pub fn run_observed(
             }
             tr.formation_error.push(rec.sample.formation_error);
             tr.rcond.push(rec.sample.rcond);
+            for (h, k) in tr.heading.iter_mut().zip(rec.robots) {
+                h.push(k.heading.unwrap_or(f64::NAN));
+            }
+            if !sc.problem.target.is_fixed() {
+                let q = sc.problem.target.position(formation_core::Instant::at(rec.sample.t));
+                tr.target.push([q.x, q.y]);
+                tr.tracking_error.push(rec.sample.centroid_distance);
+            }
         }
         progress.update(rec.step as u64, rec.sample.t);
     });
     let wall = start.elapsed();
     progress.finish();
-    let target = [sc.problem.target.x, sc.problem.target.y];
+    let t0 = sc.problem.target.start();
+    let target = [t0.x, t0.y];
     Ok(CaseRun { name: sc.name().to_string(), kind, outcome, trajectory: tr, wall, target })
 }
 
