@@ -23,6 +23,7 @@ pub mod memory;
 pub mod output;
 pub mod progress;
 pub mod protocol;
+pub mod realtime;
 pub mod rlimit;
 pub mod secret;
 pub mod transport;

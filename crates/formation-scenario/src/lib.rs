@@ -1,5 +1,6 @@
 //! Scenario files: parsing, validation, and building the method a run uses.
 
+pub mod comm;
 mod rigidity;
 pub mod schema;
 mod validate;
@@ -100,6 +101,8 @@ pub struct Scenario {
     pub rigidity: Option<RigidityReport>,
     /// The edges were chosen from `formation.shape`.
     pub edges_from_shape: bool,
+    /// `[control]` and `[network]`: the sampled and real-time clocks' timing and network model.
+    pub comm: comm::Comm,
 }
 
 /// FNV-1a, 64 bit.
@@ -246,6 +249,28 @@ impl Scenario {
         let mut hashed = text.as_bytes().to_vec();
         hashed.extend_from_slice(overrides.fingerprint().as_bytes());
         s.hash = fnv1a(&hashed);
+        s.file = Some(file);
+        Ok(s)
+    }
+
+    /// The same scenario with its target moved to `target` (`formation steer`): the file is
+    /// validated again with the new `[target].position`, so a target inside an obstacle or
+    /// outside the workspace is refused with the reason. Keeps the path and the hash.
+    pub fn retarget(&self, target: [f64; 2]) -> Result<Self, ScenarioError> {
+        let mut file = self.file.clone().ok_or_else(|| ScenarioError {
+            path: self.path.clone(),
+            issues: vec![Issue {
+                field: "target.position".into(),
+                problem: "the scenario was not read from a file".into(),
+                fix: "load the scenario from its file".into(),
+            }],
+        })?;
+        file.target.position = target;
+        let parts = validate::validate(&file, false)
+            .map_err(|issues| ScenarioError { path: self.path.clone(), issues })?;
+        let mut s = Scenario::from(parts);
+        s.path = self.path.clone();
+        s.hash = self.hash;
         s.file = Some(file);
         Ok(s)
     }

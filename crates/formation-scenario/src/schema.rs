@@ -31,6 +31,12 @@ pub struct ScenarioFile {
     /// Numerical safeguards.
     #[serde(default)]
     pub limits: LimitsCfg,
+    /// Controller timing of the sampled and real-time clocks (absent: every robot at `dt`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub control: Option<ControlCfg>,
+    /// The network model of the sampled and real-time clocks (absent: a perfect network).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub network: Option<NetworkCfg>,
 }
 
 /// `[scenario]`
@@ -395,4 +401,91 @@ impl Default for LimitsCfg {
 
 fn default_divergence() -> f64 {
     1e6
+}
+
+/// `[control]`: when each robot's controller (and the coordinator) runs, under
+/// `--clock sampled` and `--clock realtime` (the lock-step clock ignores it).
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControlCfg {
+    /// Controller period of every robot, s (default `time.dt`).
+    pub period: Option<f64>,
+    /// Phase offset of every robot's instants, s, in [0, period) (default 0).
+    pub phase: Option<f64>,
+    /// The safe action's braking rate b, 1/s: a stale robot applies `−b m v` (default 2).
+    pub brake: Option<f64>,
+    /// The coordinator's period and phase (Methods I and III).
+    pub coordinator: Option<TimingCfg>,
+    /// Per-robot overrides.
+    #[serde(default)]
+    pub robots: Vec<RobotTimingCfg>,
+}
+
+/// `[control.coordinator]`
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimingCfg {
+    /// Period, s (default: the smallest robot period).
+    pub period: Option<f64>,
+    /// Phase offset, s, in [0, period) (default: half the period).
+    pub phase: Option<f64>,
+}
+
+/// `[[control.robots]]`
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotTimingCfg {
+    /// The robot, by name.
+    pub name: String,
+    /// Its period, s.
+    pub period: Option<f64>,
+    /// Its phase offset, s.
+    pub phase: Option<f64>,
+}
+
+/// `[network]`: the default link and what applies to every message.
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct NetworkCfg {
+    /// Fixed delay of every link, s (default 0).
+    pub delay: Option<f64>,
+    /// Random extra delay, s (default 0).
+    pub jitter: Option<f64>,
+    /// uniform | exponential | half_normal (default uniform).
+    pub jitter_distribution: Option<String>,
+    /// Long-run fraction of messages lost, [0, 1) (default 0).
+    pub loss: Option<f64>,
+    /// Mean length of a loss burst in messages (≥ 1): Gilbert–Elliott; absent: Bernoulli.
+    pub burst: Option<f64>,
+    /// Data older than this is stale, s (default max(0.25 s, 10 × the longest period)).
+    pub max_age: Option<f64>,
+    /// none | velocity: whether received states are extrapolated over their age (default none).
+    pub extrapolate: Option<String>,
+    /// Seed of every random draw (default 1).
+    pub seed: Option<u64>,
+    /// Per-link overrides.
+    #[serde(default)]
+    pub links: Vec<LinkCfg>,
+}
+
+/// `[[network.links]]`: one directed link; absent fields take `[network]`'s values.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct LinkCfg {
+    /// Sender: a robot name or "coordinator".
+    pub from: String,
+    /// Receiver: a robot name or "coordinator".
+    pub to: String,
+    /// Fixed delay, s.
+    pub delay: Option<f64>,
+    /// Random extra delay, s.
+    pub jitter: Option<f64>,
+    /// uniform | exponential | half_normal.
+    pub jitter_distribution: Option<String>,
+    /// Long-run fraction lost.
+    pub loss: Option<f64>,
+    /// Mean loss-burst length in messages.
+    pub burst: Option<f64>,
+    /// Windows `[start, end]` (s, sender's time) in which every message is lost.
+    pub outages: Option<Vec<[f64; 2]>>,
 }

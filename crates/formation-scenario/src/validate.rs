@@ -638,6 +638,7 @@ pub(super) fn validate(file: &ScenarioFile, check_default_method: bool) -> Resul
         rigid::check_redundancy(&mut c, "scenario.method", dm, rigidity.as_ref(), &names);
     }
     c.positive("limits.divergence", file.limits.divergence);
+    let comm = super::comm::validate(file, &names, &mut c.issues);
 
     if !c.issues.is_empty() {
         return Err(c.issues);
@@ -675,6 +676,7 @@ pub(super) fn validate(file: &ScenarioFile, check_default_method: bool) -> Resul
         warnings,
         rigidity,
         edges_from_shape: from_shape,
+        comm,
     })
 }
 
@@ -836,6 +838,7 @@ pub(super) struct ValidParts {
     pub warnings: Vec<Issue>,
     pub rigidity: Option<RigidityReport>,
     pub edges_from_shape: bool,
+    pub comm: super::comm::Comm,
 }
 
 impl From<ValidParts> for Scenario {
@@ -855,6 +858,7 @@ impl From<ValidParts> for Scenario {
             warnings: p.warnings,
             rigidity: p.rigidity,
             edges_from_shape: p.edges_from_shape,
+            comm: p.comm,
         }
     }
 }

@@ -1,9 +1,11 @@
 //! Run outputs: `trajectory.csv` (written here, read back by [`read_trajectory`]), `summary.json`
 //! ([`Summary`]), and the output folder's name.
 
+mod comm;
 mod read;
 mod summary;
 
+pub use comm::{CommEvent, CommSummary, LinkComm, Percentiles, RobotComm, EVENTS_KEPT};
 pub use read::{read_trajectory, Trajectory};
 pub use summary::{
     ChoiceSummary, CoordinatorReport, HandshakeEntry, IndependentSummary, Parameters, ProjectionSummary,

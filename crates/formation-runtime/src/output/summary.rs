@@ -36,6 +36,10 @@ pub enum RunForm {
     Centralized,
     /// One process per robot and a coordinator (`formation launch`).
     MultiProcess,
+    /// One process, every robot on its own virtual clock (`formation run --clock sampled`).
+    Sampled,
+    /// One process per robot on its own real clock (`formation launch --clock realtime`).
+    Realtime,
 }
 
 /// Why a run did not complete.
@@ -231,6 +235,9 @@ pub struct Summary {
     /// The multi-process runtime's counts.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub runtime: Option<RuntimeSummary>,
+    /// The sampled and real-time clocks' loops and links.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub comm: Option<super::CommSummary>,
 }
 
 impl Summary {
@@ -293,6 +300,7 @@ impl Summary {
             },
             choice: None,
             runtime: None,
+            comm: None,
         };
         s.settle();
         s
@@ -352,6 +360,8 @@ impl Summary {
             RunForm::Split => "split form",
             RunForm::Centralized => "centralized form",
             RunForm::MultiProcess => "multi-process",
+            RunForm::Sampled => "sampled clocks",
+            RunForm::Realtime => "real-time, multi-process",
         };
         out.push_str(&format!(
             "{} · {} ({form}) · {} · dt {} s · {} steps in {:.3} s\n",
@@ -400,6 +410,22 @@ impl Summary {
         }
         if let Some(rc) = m.rcond_min {
             line(&mut out, "conditioning", format!("min rcond {rc:.3e}"));
+        }
+        if let Some(c) = &self.comm {
+            let lost: u64 = c.links.iter().map(|l| l.lost + l.overwritten).sum();
+            let received: u64 = c.links.iter().map(|l| l.received).sum();
+            let stale: f64 = c.robots.iter().map(|r| r.stale_s).sum();
+            let age = c.links.iter().map(|l| l.age_s.p99).fold(0.0, f64::max);
+            line(
+                &mut out,
+                "communication",
+                format!(
+                    "{} deadline misses in {} instants · {lost} of {received} messages lost · data age p99 ≤ {age:.4} s · {stale:.3} robot-s stale · {} events",
+                    c.misses(),
+                    c.ticks(),
+                    c.events_total
+                ),
+            );
         }
         line(&mut out, "outputs", format!("{}/ (trajectory.csv, summary.json)", out_dir.display()));
         out

@@ -1,0 +1,227 @@
+//! `formation run --clock sampled`: every robot's controller on its own virtual clock, in one
+//! process, deterministic (same seed, same bytes). This is the model of the real-time runtime
+//! (the same [`Controller`], [`CoordinatorModel`], [`Plant`] and network [`Slot`]s), with ideal
+//! clocks: instants exactly at `phase + k · period`, no computation time, no transport latency.
+//!
+//! Time is scheduled in integer nanoseconds, so that instants of different processes and the
+//! output grid (the scenario's step grid, as `formation run` writes it) compare exactly. At each
+//! time, in this order: every plant is integrated up to it; every process with an instant then
+//! computes from what it holds; then their messages are sent (a zero-delay message is seen at
+//! the receiver's next instant); then the output row of that time, if it is one, is measured.
+
+use std::time::{Duration, Instant as Clock};
+
+use formation_core::method::{MethodKind, RobotKinematics, Uplink};
+use formation_core::metrics::MetricsAccumulator;
+use formation_core::sim::{check_slice, Outcome, Probe, Record, SimCause, SimError};
+use formation_core::Instant;
+use formation_scenario::comm::{Comm, NS};
+use formation_scenario::{Scenario, ScenarioError};
+use tracing::warn;
+
+use super::control::{Controller, CoordinatorModel, Event, ForceMsg, Plant, Start};
+use super::network::Held;
+use super::{comm_summary, Books};
+use crate::output::CommSummary;
+
+/// What a sampled run produced.
+#[derive(Debug, Clone)]
+pub struct Sampled {
+    /// Metrics, rows written and the failure, if any.
+    pub outcome: Outcome,
+    /// The loops' and links' counts.
+    pub comm: CommSummary,
+    /// Wall time of the simulation.
+    pub wall: Duration,
+}
+
+/// The output grid: every step boundary of the scenario's grid, with its time in ns.
+fn output_grid(sc: &Scenario) -> Vec<(f64, u64)> {
+    let mut grid = sc.sim.grid(sc.problem.formation.kinks());
+    let mut v = vec![(sc.sim.t0, (sc.sim.t0 * NS).round() as u64)];
+    while let Some((_, end)) = grid.next_step() {
+        v.push((end, (end * NS).round() as u64));
+    }
+    v
+}
+
+/// Runs `sc` under `kind` with the clocks and network of `comm`, calling `observer` at every
+/// row of the output grid; `log` also logs every event (stale links, resumptions) as a warning.
+pub fn simulate(
+    sc: &Scenario,
+    kind: MethodKind,
+    comm: &Comm,
+    log: bool,
+    mut observer: impl FnMut(&Record),
+) -> Result<Sampled, ScenarioError> {
+    let p = &sc.problem;
+    let n = p.n();
+    let start = Start::new(sc, kind)?;
+    let uplinks = sc.build_split(kind)?;
+    let mut coord_method = sc.build_split(kind)?;
+    let coordinated = coord_method.has_coordinator();
+    let mut plants: Vec<Plant> = (0..n)
+        .map(|r| {
+            Plant::new(
+                p.robots[r].clone(),
+                sc.sim.integrator,
+                &start.x0[start.slices[r].clone()],
+                start.t0,
+                sc.sim.dt,
+            )
+        })
+        .collect();
+    let mut ctrls: Vec<Controller> = (0..n).map(|r| Controller::new(sc, kind, comm, r, &start)).collect();
+    let mut coord = coordinated.then(|| CoordinatorModel::new(sc, kind, comm, &start));
+    // Who listens to robot j's uplinks: (robot, slot) pairs.
+    let mut listeners: Vec<Vec<(usize, usize)>> = vec![Vec::new(); n];
+    for c in &ctrls {
+        for (slot, &j) in c.neighbours().iter().enumerate() {
+            listeners[j].push((c.robot(), slot));
+        }
+    }
+    let grid = output_grid(sc);
+    let mut next: Vec<u64> = comm.robots.iter().map(|t| t.phase_ns).collect();
+    let mut next_c = comm.coordinator.phase_ns;
+    let mut probe = Probe::new(p);
+    let mut acc = MetricsAccumulator::new(sc.sim.target_tolerance);
+    let mut kin = vec![RobotKinematics::default(); n];
+    let mut books = Books::new(n);
+    let mut events: Vec<Event> = Vec::new();
+    let mut ups: Vec<(usize, Held<Uplink>)> = Vec::with_capacity(n);
+    let mut downs: Vec<(usize, Held<ForceMsg>)> = Vec::with_capacity(n);
+    let mut rcond = None;
+    let wall = Clock::now();
+    let mut row = 0;
+    let mut last_t = start.t0;
+    let error = loop {
+        let Some(&(grid_t, grid_ns)) = grid.get(row) else { break None };
+        let mut t_ns = grid_ns.min(next.iter().copied().min().unwrap_or(u64::MAX));
+        if coordinated {
+            t_ns = t_ns.min(next_c);
+        }
+        let t = if t_ns == grid_ns { grid_t } else { t_ns as f64 / NS };
+        let fail = |cause| SimError { step: row.max(1), t: last_t, cause };
+        let mut failure = None;
+        for (r, plant) in plants.iter_mut().enumerate() {
+            plant.advance(t);
+            if let Err(c) = check_slice(r, plant.state(), sc.sim.divergence_limit) {
+                failure = Some(fail(c));
+                break;
+            }
+        }
+        if failure.is_some() {
+            break failure;
+        }
+        for r in 0..n {
+            if next[r] != t_ns {
+                continue;
+            }
+            next[r] += comm.robots[r].period_ns;
+            let before = events.len();
+            match ctrls[r].tick(p, &*uplinks, t, plants[r].state(), &mut events) {
+                Ok(cmd) => {
+                    plants[r].set_force(cmd.force);
+                    if let Some(up) = cmd.up {
+                        ups.push((r, Held { t, msg: up }));
+                    }
+                }
+                Err(e) => {
+                    failure = Some(fail(SimCause::Method(e)));
+                    break;
+                }
+            }
+            books.take(&mut events, before, &sc.names[r], log);
+        }
+        if failure.is_some() {
+            break failure;
+        }
+        if let Some(c) = coord.as_mut().filter(|_| next_c == t_ns) {
+            next_c += comm.coordinator.period_ns;
+            let before = events.len();
+            match c.tick(p, &mut *coord_method, t, &sc.names, &mut events) {
+                Ok((t_data, forces)) => {
+                    for (r, g) in forces.iter().enumerate() {
+                        downs.push((r, Held { t, msg: ForceMsg { t_data, g: *g } }));
+                    }
+                }
+                Err(e) => break Some(fail(SimCause::Method(e))),
+            }
+            rcond = coord_method.last_rcond();
+            if let Some(rc) = rcond {
+                acc.add_rcond(rc);
+            }
+            books.take(&mut events, before, "coordinator", log);
+        }
+        for (j, h) in ups.drain(..) {
+            for &(i, slot) in &listeners[j] {
+                ctrls[i].up_slots[slot].receive(h);
+            }
+            if let Some(c) = coord.as_mut() {
+                c.slots[j].receive(h);
+            }
+        }
+        for (r, h) in downs.drain(..) {
+            if let Some(s) = ctrls[r].down_slot.as_mut() {
+                s.receive(h);
+            }
+        }
+        if t_ns == grid_ns {
+            for (k, plant) in kin.iter_mut().zip(&plants) {
+                *k = plant.kinematics();
+            }
+            let rc = if row == 0 { None } else { rcond };
+            match probe.measure(p, Instant::at(t), &kin, rc) {
+                Ok(sample) => {
+                    acc.add(&sample);
+                    observer(&Record { step: row, sample, robots: &kin });
+                }
+                Err(cause) => break Some(fail(cause)),
+            }
+            last_t = t;
+            row += 1;
+        }
+    };
+    let t_end = last_t;
+    for c in &mut ctrls {
+        c.finish(t_end);
+    }
+    if let Some(c) = coord.as_mut() {
+        c.finish(t_end);
+    }
+    let zero = |stats: &mut super::stats::LoopStats| {
+        for _ in 0..stats.ticks {
+            stats.jitter.record(0.0);
+        }
+    };
+    for c in &mut ctrls {
+        zero(&mut c.stats);
+    }
+    if let Some(c) = coord.as_mut() {
+        zero(&mut c.stats);
+    }
+    let comm_s = comm_summary(sc, comm, "sampled", &ctrls, coord.as_ref(), books.into_events());
+    let outcome = Outcome { metrics: acc.metrics().clone(), steps: row.saturating_sub(1), error };
+    Ok(Sampled { outcome, comm: comm_s, wall: wall.elapsed() })
+}
+
+impl Books {
+    /// Moves the events logged since `before` into the books, under `who`.
+    fn take(&mut self, events: &mut Vec<Event>, before: usize, who: &str, log: bool) {
+        for e in events.drain(before..) {
+            if log {
+                warn!(t = e.t, "{who}: {}", e.what);
+            }
+            self.push(e.t, who, e.what);
+        }
+    }
+}
+
+/// `comm` with the seed replaced (for `--seed`).
+pub fn with_seed(comm: &Comm, seed: Option<u64>) -> Comm {
+    let mut c = comm.clone();
+    if let Some(s) = seed {
+        c.seed = s;
+    }
+    c
+}
