@@ -441,6 +441,9 @@ pub struct RobotTimingCfg {
     pub period: Option<f64>,
     /// Its phase offset, s.
     pub phase: Option<f64>,
+    /// Fault injection: its controller stops at this time, s (it sends nothing more and its
+    /// plant gets no force); the others must come to rest and the run ends failed naming it.
+    pub dies_at: Option<f64>,
 }
 
 /// `[network]`: the default link and what applies to every message.

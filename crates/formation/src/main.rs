@@ -45,6 +45,27 @@ const EXAMPLES: &str = "Examples:
   formation validate configs/*.toml
   formation rigidity configs/strip10.toml                    # is the formation rigid?";
 
+/// `--clock`.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum ClockArg {
+    /// Every process at every integration stage.
+    Lockstep,
+    /// Every robot on its own virtual clock (one process).
+    Sampled,
+    /// Every robot on its own real clock (one process each).
+    Realtime,
+}
+
+impl From<ClockArg> for formation_runtime::realtime::ClockMode {
+    fn from(c: ClockArg) -> Self {
+        match c {
+            ClockArg::Lockstep => Self::Lockstep,
+            ClockArg::Sampled => Self::Sampled,
+            ClockArg::Realtime => Self::Realtime,
+        }
+    }
+}
+
 #[derive(Subcommand, Debug)]
 enum Command {
     /// Plan a scenario in one process; write trajectory.csv and summary.json.
@@ -77,6 +98,14 @@ enum Command {
         /// thesis's centralized matrix form; they agree to round-off.
         #[arg(long, value_enum, default_value = "split")]
         form: FormArg,
+        /// lockstep: every robot at every integration stage (the thesis's model); sampled: every
+        /// robot's controller on its own virtual clock (`[control]`), messages through the
+        /// network model (`[network]`), deterministic (same seed, same bytes).
+        #[arg(long, value_enum, default_value = "lockstep")]
+        clock: ClockArg,
+        /// Seed of the network model (default `[network].seed`, else 1).
+        #[arg(long)]
+        seed: Option<u64>,
     },
     /// Run a scenario with every robot as its own process (coordinator + one agent per robot).
     ///
@@ -501,7 +530,7 @@ fn main() -> ExitCode {
         .with_writer(std::io::stderr)
         .init();
     match cli.command {
-        Command::Run { scenario, method, time, out, quiet, form, mcap } => {
+        Command::Run { scenario, method, time, out, quiet, form, mcap, clock, seed } => {
             let opts = RunOptions {
                 scenario,
                 method: method.map(Into::into),
@@ -509,6 +538,8 @@ fn main() -> ExitCode {
                 out,
                 quiet,
                 form: form.into(),
+                clock: clock.into(),
+                seed,
             };
             match execute(&opts) {
                 Ok(r) => {
@@ -523,6 +554,10 @@ fn main() -> ExitCode {
                     if let Some(e) = &r.outcome.error {
                         eprintln!("error: the run stopped at {e}");
                         return ExitCode::from(EXIT_NUMERICAL);
+                    }
+                    if let Some(f) = &r.summary.error {
+                        eprintln!("error: {}", f.message);
+                        return ExitCode::from(formation_runtime::EXIT_PEER);
                     }
                     ExitCode::SUCCESS
                 }

@@ -8,8 +8,10 @@ use formation_core::method::MethodKind;
 use formation_core::robot::RobotModel;
 use formation_core::sim::{Outcome, Simulation};
 
+use formation_runtime::output::RunFailure;
 use formation_runtime::output::{default_out_dir, ChoiceSummary, RunForm, Summary, TrajectoryWriter};
 use formation_runtime::progress::Progress;
+use formation_runtime::realtime::{sampled, ClockMode};
 use formation_scenario::{Form, Overrides, Scenario};
 
 /// What `formation run` was asked to do.
@@ -27,6 +29,10 @@ pub struct RunOptions {
     pub quiet: bool,
     /// How the method is evaluated.
     pub form: Form,
+    /// Lock-step (every robot at every integration stage) or every robot on its own sampled clock.
+    pub clock: ClockMode,
+    /// `--seed`: the network model's seed (else `[network].seed`).
+    pub seed: Option<u64>,
 }
 
 /// What a run produced.
@@ -50,6 +56,13 @@ pub fn execute(opts: &RunOptions) -> Result<RunResult> {
         eprintln!("{w}");
     }
     let kind = opts.method.unwrap_or(sc.default_method);
+    match opts.clock {
+        ClockMode::Lockstep => {}
+        ClockMode::Sampled => return execute_sampled(opts, &sc, kind),
+        ClockMode::Realtime => {
+            anyhow::bail!("--clock realtime runs one process per robot: use `formation launch`")
+        }
+    }
     let method = sc.build_method(kind, opts.form)?;
     let out_dir = opts.out.clone().unwrap_or_else(|| default_out_dir(sc.name(), kind.name()));
     std::fs::create_dir_all(&out_dir)
@@ -84,6 +97,58 @@ pub fn execute(opts: &RunOptions) -> Result<RunResult> {
     summary.choice = sim.method().repicks().map(|r| ChoiceSummary::new(r, &sc.names));
     summary.write(&out_dir)?;
     Ok(RunResult { out_dir, outcome, summary, wall })
+}
+
+/// `--clock sampled`: every robot on its own virtual clock, the network modelled; the same
+/// outputs as a lock-step run plus summary.json's `comm` section. A robot that died makes the
+/// run fail naming it (after the others came to rest).
+fn execute_sampled(opts: &RunOptions, sc: &Scenario, kind: MethodKind) -> Result<RunResult> {
+    if opts.form != Form::Split {
+        anyhow::bail!("--clock sampled runs the split form (each robot its own controller): drop --form");
+    }
+    let comm = sampled::with_seed(&sc.comm, opts.seed);
+    let out_dir = opts.out.clone().unwrap_or_else(|| default_out_dir(sc.name(), kind.name()));
+    std::fs::create_dir_all(&out_dir)
+        .with_context(|| format!("cannot create the output folder {}", out_dir.display()))?;
+    let headings = sc.problem.robots.iter().any(|r| matches!(r.model, RobotModel::UnicycleKinematic { .. }));
+    let mut traj = TrajectoryWriter::create(&out_dir, &sc.names, headings)?;
+    let mut progress =
+        Progress::new(format!("{} · {} · sampled", sc.name(), kind.name()), sc.sim.t_final, opts.quiet);
+    let mut write_err: Option<anyhow::Error> = None;
+    let run = sampled::simulate(sc, kind, &comm, !opts.quiet, |rec| {
+        if write_err.is_none() {
+            if let Err(e) = traj.write(rec) {
+                write_err = Some(e);
+            }
+        }
+        progress.update(rec.step as u64, rec.sample.t);
+    })?;
+    progress.finish();
+    let traj_path = traj.finish()?;
+    if let Some(e) = write_err {
+        return Err(e);
+    }
+    let mut summary = Summary::new(sc, kind, RunForm::Sampled, &run.outcome, run.wall, &traj_path);
+    summary.comm = Some(run.comm);
+    if let Some(d) = run.dead {
+        let message = d.message(&sc.names);
+        summary.error = Some(RunFailure {
+            step: None,
+            t: Some(d.ended),
+            robot: Some(sc.names[d.robot].clone()),
+            cause: message.clone(),
+            message,
+        });
+        summary.status = formation_runtime::output::RunStatus::Failed;
+        summary.metrics.target_reached = false;
+    }
+    // summary.json is a pure function of the scenario and the seed (same seed, same bytes):
+    // the wall time is shown on stdout only.
+    let mut file = summary.clone();
+    file.wall_time_s = 0.0;
+    file.wall_time_per_step_us = 0.0;
+    file.write(&out_dir)?;
+    Ok(RunResult { out_dir, outcome: run.outcome, summary, wall: run.wall })
 }
 
 /// The short human summary printed after a run.

@@ -5,6 +5,7 @@
 use super::stats::LoopStats;
 
 /// CLOCK_MONOTONIC now, ns.
+#[allow(unsafe_code)] // clock_gettime
 pub fn now_ns() -> u64 {
     let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
     // SAFETY: a plain syscall writing into a local.
@@ -16,6 +17,7 @@ pub fn now_ns() -> u64 {
 
 /// Sleeps until CLOCK_MONOTONIC reaches `deadline_ns`, or a signal arrives (the caller checks
 /// its termination flag and sleeps again).
+#[allow(unsafe_code)] // clock_nanosleep
 pub fn sleep_until(deadline_ns: u64) {
     let ts = libc::timespec {
         tv_sec: (deadline_ns / 1_000_000_000) as libc::time_t,

@@ -13,8 +13,13 @@
 //!   its state and the latest (optionally extrapolated) states of its neighbours;
 //! - Method I: `gᵢ = Jᵢᵀλ` from the coordinator's solve at the latest states it holds;
 //! - Method III: λ is implicit; the coordinator's acceleration `q̈ᵢ = (S ẇ + γ)ᵢ` defines it
-//!   through Newton's law, `gᵢ = fᵢ − mᵢ q̈ᵢ` with `fᵢ = uᵢ − k q̇ᵢ` at the projected velocity
-//!   `q̇ = S w + η` — so a robot tracks the projected velocity through its damping.
+//!   through Newton's law, `gᵢ = fᵢ − mᵢ q̈ᵢ − κ mᵢ (q̇ᵢ − vᵢ)` with `fᵢ = uᵢ − k q̇ᵢ` at the
+//!   projected velocity `q̇ = S w + η` and `vᵢ` the robot's own (sent) velocity. The plant
+//!   then obeys `v̇ = q̈ + (κ + k/m)(q̇ − v)`: it tracks the projected velocity. Without the
+//!   tracking term (κ = 0) the off-manifold velocity `e = v − q̇` obeys `ė = (σ − k/m) e`
+//!   (the Baumgarte term `σ C` sees `J v`, not `J q̇`), which grows whenever σ > k/m — ch7
+//!   case 2 (σ = 10, k/m = 5) collides at t ≈ 1.4 s at any period. κ = 2σ makes `e` decay at
+//!   `σ + k/m`; on the manifold `v = q̇` the term vanishes, so the lock-step limit is unchanged.
 //!
 //! As the periods go to zero with no delay, `F` becomes the continuous `u − g` and every method
 //! becomes its lock-step form (Method III's stored velocities equal the projected ones along the
@@ -104,7 +109,7 @@ impl Start {
         if m.has_coordinator() {
             let mut down = vec![Downlink::default(); p.n()];
             m.coordinate(p, Instant::at(t0), &up0, &mut down).map_err(|e| method_error(sc, kind, e))?;
-            constraint_forces(kind, p, &up0, &down, &mut g0);
+            constraint_forces(kind, tracking_gain(sc), p, &up0, &down, &mut g0);
         }
         Ok(Self { t0, x0, up0, g0, slices })
     }
@@ -112,18 +117,34 @@ impl Start {
 
 /// The constraint force on every robot from the coordinator's downlinks: Method I's `Jᵢᵀλ`
 /// as it is, Method III's `fᵢ − mᵢ q̈ᵢ` (see the module documentation).
-fn constraint_forces(kind: MethodKind, p: &Problem, up: &[Uplink], down: &[Downlink], g: &mut [[f64; 2]]) {
+fn constraint_forces(
+    kind: MethodKind,
+    tracking: f64,
+    p: &Problem,
+    up: &[Uplink],
+    down: &[Downlink],
+    g: &mut [[f64; 2]],
+) {
     for (r, out) in g.iter_mut().enumerate() {
         let d = &down[r];
         *out = match kind {
             MethodKind::Projection => {
                 let (m, k) = (p.robots[r].mass, p.robots[r].damping);
-                let u = up[r].b;
-                [u[0] - k * d.a[0] - m * d.b[0], u[1] - k * d.a[1] - m * d.b[1]]
+                let (u, v) = (up[r].b, up[r].a);
+                let kt = tracking * m;
+                [
+                    u[0] - k * d.a[0] - m * d.b[0] - kt * (d.a[0] - v[0]),
+                    u[1] - k * d.a[1] - m * d.b[1] - kt * (d.a[1] - v[1]),
+                ]
             }
             _ => d.a,
         };
     }
+}
+
+/// Method III's velocity-tracking rate κ = 2σ (1/s): see the module documentation.
+pub fn tracking_gain(sc: &Scenario) -> f64 {
+    2.0 * sc.projection.as_ref().map_or(0.0, |p| p.sigma)
 }
 
 fn v2(a: [f64; 2]) -> Vec2 {
@@ -485,6 +506,7 @@ impl Controller {
 #[derive(Debug)]
 pub struct CoordinatorModel {
     kind: MethodKind,
+    tracking: f64,
     max_age: f64,
     extrapolate: Extrapolate,
     /// Every robot's uplinks.
@@ -512,6 +534,7 @@ impl CoordinatorModel {
             .collect();
         Self {
             kind,
+            tracking: tracking_gain(sc),
             max_age: comm.max_age,
             extrapolate: comm.extrapolate,
             slots,
@@ -566,7 +589,7 @@ impl CoordinatorModel {
             staleness.update(any, t, String::new, stats, &mut quiet);
         }
         method.coordinate(p, Instant::at(t), &self.up, &mut self.down)?;
-        constraint_forces(self.kind, p, &self.up, &self.down, &mut self.forces);
+        constraint_forces(self.kind, self.tracking, p, &self.up, &self.down, &mut self.forces);
         Ok((t_data, &self.forces))
     }
 

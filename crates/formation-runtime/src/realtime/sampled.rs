@@ -33,6 +33,47 @@ pub struct Sampled {
     pub comm: CommSummary,
     /// Wall time of the simulation.
     pub wall: Duration,
+    /// A robot died and the run ended failed.
+    pub dead: Option<Dead>,
+}
+
+/// A robot that stopped sending, and how the others ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Dead {
+    /// The robot.
+    pub robot: usize,
+    /// When it was taken for dead (it had sent nothing for [`Comm::dead_after`]), s.
+    pub detected: f64,
+    /// When the run ended, s.
+    pub ended: f64,
+    /// Whether every survivor was at rest ([`REST_SPEED`]) then; else the bound ran out.
+    pub at_rest: bool,
+}
+
+/// Below this speed (m/s) a robot is at rest.
+pub const REST_SPEED: f64 = 1e-3;
+
+/// How long the survivors of a death get to come to rest: `10 / b` (s) after it is detected.
+pub fn rest_bound(comm: &Comm) -> f64 {
+    10.0 / comm.brake
+}
+
+impl Dead {
+    /// The failure in words.
+    pub fn message(&self, names: &[String]) -> String {
+        let name = &names[self.robot];
+        if self.at_rest {
+            format!(
+                "robot {name} stopped sending (taken for dead at t = {:.3} s); every other robot came to rest by t = {:.3} s",
+                self.detected, self.ended
+            )
+        } else {
+            format!(
+                "robot {name} stopped sending (taken for dead at t = {:.3} s); the others were still moving at t = {:.3} s, when the bound ran out",
+                self.detected, self.ended
+            )
+        }
+    }
 }
 
 /// The output grid: every step boundary of the scenario's grid, with its time in ns.
@@ -91,6 +132,9 @@ pub fn simulate(
     let mut ups: Vec<(usize, Held<Uplink>)> = Vec::with_capacity(n);
     let mut downs: Vec<(usize, Held<ForceMsg>)> = Vec::with_capacity(n);
     let mut rcond = None;
+    let mut died = vec![false; n];
+    let mut last_sent = vec![start.t0; n];
+    let mut dead: Option<Dead> = None;
     let wall = Clock::now();
     let mut row = 0;
     let mut last_t = start.t0;
@@ -118,6 +162,22 @@ pub fn simulate(
                 continue;
             }
             next[r] += comm.robots[r].period_ns;
+            if !died[r] && comm.dies_at[r].is_some_and(|d| t >= d) {
+                died[r] = true;
+                plants[r].set_force(formation_core::Vec2::zeros());
+                books.push(
+                    t,
+                    &sc.names[r],
+                    "dies (fault injected): sends nothing more, applies no force".into(),
+                );
+                if log {
+                    warn!(t, "{}: dies (fault injected)", sc.names[r]);
+                }
+            }
+            if died[r] {
+                continue;
+            }
+            last_sent[r] = t;
             let before = events.len();
             match ctrls[r].tick(p, &*uplinks, t, plants[r].state(), &mut events) {
                 Ok(cmd) => {
@@ -135,6 +195,23 @@ pub fn simulate(
         }
         if failure.is_some() {
             break failure;
+        }
+        if dead.is_none() {
+            if let Some(r) = (0..n).find(|&r| t - last_sent[r] > comm.dead_after()) {
+                dead = Some(Dead { robot: r, detected: t, ended: t, at_rest: false });
+                for c in &mut ctrls {
+                    c.halt();
+                }
+                let what = format!(
+                    "robot {} sent nothing for more than {:.3} s (2 × max_age): taken for dead; every robot brakes to rest",
+                    sc.names[r],
+                    comm.dead_after()
+                );
+                if log {
+                    warn!(t, "coordinator: {what}");
+                }
+                books.push(t, "coordinator", what);
+            }
         }
         if let Some(c) = coord.as_mut().filter(|_| next_c == t_ns) {
             next_c += comm.coordinator.period_ns;
@@ -180,8 +257,19 @@ pub fn simulate(
             }
             last_t = t;
             row += 1;
+            if let Some(d) = dead.as_mut() {
+                d.ended = t;
+                let still = (0..n).any(|r| !died[r] && kin[r].velocity.norm() >= REST_SPEED);
+                if !still || t - d.detected > rest_bound(comm) {
+                    d.at_rest = !still;
+                    break None;
+                }
+            }
         }
     };
+    if let Some(d) = dead.as_mut() {
+        d.ended = last_t;
+    }
     let t_end = last_t;
     for c in &mut ctrls {
         c.finish(t_end);
@@ -202,7 +290,7 @@ pub fn simulate(
     }
     let comm_s = comm_summary(sc, comm, "sampled", &ctrls, coord.as_ref(), books.into_events());
     let outcome = Outcome { metrics: acc.metrics().clone(), steps: row.saturating_sub(1), error };
-    Ok(Sampled { outcome, comm: comm_s, wall: wall.elapsed() })
+    Ok(Sampled { outcome, comm: comm_s, wall: wall.elapsed(), dead })
 }
 
 impl Books {

@@ -155,6 +155,8 @@ pub struct Comm {
     pub extrapolate: Extrapolate,
     /// Seed of every random draw of the network model.
     pub seed: u64,
+    /// Fault injection, per robot: the time its controller stops (`[[control.robots]] dies_at`).
+    pub dies_at: Vec<Option<f64>>,
 }
 
 /// Default braking rate of the safe action, 1/s.
@@ -172,6 +174,11 @@ impl Comm {
     /// The link from `from` to `to`.
     pub fn link(&self, from: Endpoint, to: Endpoint) -> &LinkSpec {
         self.links.iter().find(|(f, t, _)| *f == from && *t == to).map_or(&self.default_link, |(_, _, l)| l)
+    }
+
+    /// How long a robot may send nothing before the others take it for dead: 2 × `max_age`.
+    pub fn dead_after(&self) -> f64 {
+        2.0 * self.max_age
     }
 
     /// The longest period of any process, s.
@@ -193,6 +200,7 @@ impl Comm {
             max_age: default_max_age(dt),
             extrapolate: Extrapolate::None,
             seed: DEFAULT_SEED,
+            dies_at: vec![None; n],
         }
     }
 }

@@ -151,7 +151,9 @@ fn link(s: &mut Sink, prefix: &str, l: &LinkCfg, base: &LinkSpec) -> LinkSpec {
     LinkSpec { delay, jitter, distribution: dist, loss: loss_rate, burst, outages }
 }
 
-fn timings(s: &mut Sink, c: &ControlCfg, names: &[String], dt: f64) -> (Vec<Timing>, Timing) {
+type Timings = (Vec<Timing>, Timing, Vec<Option<f64>>);
+
+fn timings(s: &mut Sink, c: &ControlCfg, names: &[String], dt: f64, t0: f64) -> Timings {
     let fallback = ((dt.max(1e-9) * NS).round() as u64).max(1);
     let base_period = match c.period {
         Some(p) => s.period("control.period", p, dt).unwrap_or(fallback),
@@ -159,6 +161,7 @@ fn timings(s: &mut Sink, c: &ControlCfg, names: &[String], dt: f64) -> (Vec<Timi
     };
     let base_phase = c.phase.map_or(0, |p| s.phase("control.phase", p, base_period));
     let mut robots = vec![Timing { period_ns: base_period, phase_ns: base_phase }; names.len()];
+    let mut dies = vec![None; names.len()];
     let mut seen: Vec<usize> = Vec::new();
     for (k, r) in c.robots.iter().enumerate() {
         let f = format!("control.robots[{k}]");
@@ -189,6 +192,13 @@ fn timings(s: &mut Sink, c: &ControlCfg, names: &[String], dt: f64) -> (Vec<Timi
             None => 0,
         };
         robots[i] = Timing { period_ns: period, phase_ns: phase };
+        if let Some(d) = r.dies_at {
+            if d.is_finite() && d >= t0 {
+                dies[i] = Some(d);
+            } else {
+                s.add(format!("{f}.dies_at"), format!("{d} s is not a time in the run"), "give a time ≥ 0 s");
+            }
+        }
     }
     let shortest = robots.iter().map(|t| t.period_ns).min().unwrap_or(base_period);
     let co = c.coordinator.clone().unwrap_or_default();
@@ -200,7 +210,7 @@ fn timings(s: &mut Sink, c: &ControlCfg, names: &[String], dt: f64) -> (Vec<Timi
         Some(p) => s.phase("control.coordinator.phase", p, period),
         None => period / 2,
     };
-    (robots, Timing { period_ns: period, phase_ns: phase })
+    (robots, Timing { period_ns: period, phase_ns: phase }, dies)
 }
 
 /// Validates `[control]` and `[network]` of `file` (robots `names`), adding an issue per bad
@@ -209,10 +219,11 @@ pub(crate) fn validate(file: &ScenarioFile, names: &[String], issues: &mut Vec<I
     let mut s = Sink(issues);
     let dt = file.time.dt;
     let control = file.control.clone().unwrap_or_default();
-    let (robots, coordinator) = timings(&mut s, &control, names, dt);
+    let (robots, coordinator, dies) = timings(&mut s, &control, names, dt, 0.0);
     let mut comm = Comm::defaults(names.len(), if dt.is_finite() && dt > 0.0 { dt } else { 1e-3 });
     comm.robots = robots;
     comm.coordinator = coordinator;
+    comm.dies_at = dies;
     let longest = comm.longest_period();
     if let Some(b) = control.brake {
         if !(b.is_finite() && b > 0.0) {
@@ -253,7 +264,7 @@ pub(crate) fn validate(file: &ScenarioFile, names: &[String], issues: &mut Vec<I
         }
         if let Some(first) = pairs.iter().position(|p| *p == (from, to)) {
             s.add(
-                format!("{f}"),
+                f.clone(),
                 format!("duplicates network.links[{first}] ({} → {})", l.from, l.to),
                 "keep one entry per direction of a pair",
             );
