@@ -145,3 +145,125 @@ fn as_the_periods_go_to_zero_every_method_converges_to_lock_step_at_first_order(
     }
     println!("{report}");
 }
+
+#[test]
+fn stale_data_brake_the_robot_and_it_resumes_when_fresh_data_return() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = variant(
+        dir.path(),
+        "stale",
+        r#"
+[control]
+period = 0.002
+
+[network]
+max_age = 0.1
+links = [
+  { from = "A", to = "B", outages = [[2.0, 3.0]] },
+  { from = "coordinator", to = "A", outages = [[2.0, 3.0]] },
+]
+"#,
+    );
+    // Method II: B loses A's data; Method I: A loses the coordinator's.
+    for (method, who) in [("penalty", 1usize), ("lagrange", 0)] {
+        let out = dir.path().join(method);
+        let o = run_sampled(&path, method, &out, &[]);
+        assert!(o.status.success(), "{method}: {}", String::from_utf8_lossy(&o.stderr));
+        let s: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join("summary.json")).expect("summary")).expect("json");
+        assert_eq!(s["status"], "completed", "{method}");
+        let robots = s["comm"]["robots"].as_array().expect("robots");
+        for (k, r) in robots.iter().enumerate() {
+            let stale = r["stale_s"].as_f64().expect("stale_s");
+            if k == who {
+                // Stale from 2.0 + max_age to the first instant after 3.0 at which data arrive.
+                assert!((stale - 0.9).abs() < 0.01, "{method}: robot {k} stale {stale} s");
+                assert_eq!(r["stale_episodes"], 1, "{method}");
+            } else {
+                assert_eq!(stale, 0.0, "{method}: robot {k} was never stale");
+            }
+        }
+        let events = s["comm"]["events"].as_array().expect("events");
+        let says = |w: &str| events.iter().any(|e| e["what"].as_str().is_some_and(|t| t.contains(w)));
+        assert!(says("stale:") && says("braking") && says("resuming"), "{method}: {events:?}");
+        let name = ["A", "B"][who];
+        assert!(events.iter().all(|e| e["who"] == name || e["who"] == "coordinator"), "{method}: {events:?}");
+    }
+}
+
+#[test]
+fn a_robot_that_dies_makes_the_others_come_to_rest_and_the_run_fails_naming_it() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = variant(
+        dir.path(),
+        "dead",
+        r#"
+[control]
+period = 0.002
+robots = [{ name = "C", dies_at = 2.0 }]
+
+[network]
+max_age = 0.05
+"#,
+    );
+    for method in ["penalty", "lagrange", "projection"] {
+        let out = dir.path().join(method);
+        let o = run_sampled(&path, method, &out, &[]);
+        assert_eq!(o.status.code(), Some(4), "{method}: {}", String::from_utf8_lossy(&o.stderr));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains("robot C stopped sending"), "{method}: {err}");
+        let s: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join("summary.json")).expect("summary")).expect("json");
+        assert_eq!(s["status"], "failed");
+        assert_eq!(s["error"]["robot"], "C");
+        let cause = s["error"]["cause"].as_str().expect("cause");
+        assert!(cause.contains("came to rest"), "{method}: {cause}");
+        let ended = s["error"]["t"].as_f64().expect("t");
+        assert!(ended > 2.1 && ended < 2.1 + 10.0 / 2.0, "{method}: ended at {ended}");
+        // The survivors' last rows: at rest.
+        let csv = std::fs::read_to_string(out.join("trajectory.csv")).expect("csv");
+        let head: Vec<&str> = csv.lines().next().expect("header").split(',').collect();
+        let last: Vec<f64> =
+            csv.lines().last().expect("rows").split(',').map(|v| v.parse().unwrap_or(f64::NAN)).collect();
+        for r in ["A", "B"] {
+            let vx = last[head.iter().position(|h| *h == format!("{r}.vx")).expect("vx")];
+            let vy = last[head.iter().position(|h| *h == format!("{r}.vy")).expect("vy")];
+            assert!(vx.hypot(vy) < 1e-3, "{method}: {r} still moving at {}", vx.hypot(vy));
+        }
+    }
+}
+
+#[test]
+fn bad_timing_and_network_values_are_refused_naming_the_field_and_the_fix() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    for (extra, field, fix) in [
+        ("[control]\nperiod = 0.0", "control.period", "period > 0"),
+        ("[control]\nperiod = -0.01", "control.period", "period > 0"),
+        ("[control]\nperiod = 0.0005", "control.period", "≥ 0.001"),
+        ("[control]\nrobots = [{ name = \"B\", period = 0.0002 }]", "control.robots[0].period", "≥ 0.001"),
+        ("[control]\ncoordinator = { period = 0.0 }", "control.coordinator.period", "period > 0"),
+        ("[network]\nloss = 1.0", "network.loss", "< 1"),
+        ("[network]\nloss = -0.1", "network.loss", "≥ 0"),
+        ("[network]\nlinks = [{ from = \"A\", to = \"B\", loss = 1.5 }]", "network.links[0].loss", "< 1"),
+        ("[network]\ndelay = -0.01", "network.delay", "delay ≥ 0"),
+        (
+            "[network]\nlinks = [{ from = \"A\", to = \"C\", delay = -1.0 }]",
+            "network.links[0].delay",
+            "delay ≥ 0",
+        ),
+        ("[network]\njitter = -0.01", "network.jitter", "jitter ≥ 0"),
+        ("[control]\nperiod = 0.01\n[network]\nmax_age = 0.01", "network.max_age", "max_age > 0.01"),
+        ("[control]\nperiod = 0.01\n[network]\nmax_age = 0.005", "network.max_age", "max_age > 0.01"),
+    ] {
+        let path = variant(dir.path(), "bad", extra);
+        let e = match Scenario::load(&path) {
+            Ok(_) => panic!("{extra}: accepted"),
+            Err(e) => e,
+        };
+        let issue = e.issues.iter().find(|i| i.field == field).unwrap_or_else(|| panic!("{extra}: {e}"));
+        assert!(issue.fix.contains(fix), "{extra}: fix \"{}\" does not say \"{fix}\"", issue.fix);
+        // The message a user sees names the field and the fix.
+        let text = e.to_string();
+        assert!(text.contains(field) && text.contains(&issue.fix), "{extra}: {text}");
+    }
+}

@@ -11,3 +11,4 @@ pub mod replay;
 pub mod report;
 pub mod rigidity_cmd;
 pub mod run;
+pub mod study;

@@ -37,6 +37,8 @@ const EXAMPLES: &str = "Examples:
   formation launch configs/ch7-case2.toml                    # one process per robot
   formation run configs/ch7-case1.toml
   formation run configs/ch7-case2.toml --method projection --out /tmp/c2
+  formation run configs/ch7-case2.toml --clock sampled       # every robot on its own clock
+  formation study comm configs/ch7-case2.toml --out /tmp/s   # delay and loss per method
   formation run configs/ch7-case1.toml --method penalty --integrator rk4 --dt 0.0005
   formation plot runs/<run folder>                           # draw a run
   formation view runs/<run folder>                           # the replay page (HTML)
@@ -298,6 +300,11 @@ enum Command {
     /// --html FILE writes the interactive designer instead (drag obstacles and the target,
     /// move the κ slider, export the world as a scenario). Exit 2 without a navigation term.
     Field(formation::field_cmd::FieldArgs),
+    /// Studies beyond the thesis. `study comm SCENARIO`: sweep controller period, network delay
+    /// and loss under each method with every robot on its own sampled clock; writes
+    /// <out>/comm.csv, margins.csv (each method's delay margin: the largest delay at which it
+    /// completes within 3 × its zero-delay formation error) and error/target figures.
+    Study(formation::study::StudyArgs),
     /// Scan κ and report the smallest one whose only minimum is the target.
     ///
     /// For κ = --from, --from + --step, …, --to: the critical points of φ (4.17), found as by
@@ -753,6 +760,10 @@ fn main() -> ExitCode {
                 Err(e) => report(e),
             }
         }
+        Command::Study(args) => match formation::study::study(&args) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => report(e),
+        },
         Command::Field(args) => match formation::field_cmd::field(&args) {
             Ok(()) => ExitCode::SUCCESS,
             Err(e) => report(e),
