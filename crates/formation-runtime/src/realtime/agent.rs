@@ -1,1 +1,1 @@
-//! The real-time agent (filled below).
+//! The real-time agent (`formation launch --clock realtime`): not built yet; see issue 13.

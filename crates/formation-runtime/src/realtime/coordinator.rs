@@ -1,1 +1,1 @@
-//! The real-time coordinator (filled below).
+//! The real-time coordinator (`formation launch --clock realtime`): not built yet; see issue 13.

@@ -8,8 +8,10 @@
 //! - [`rng`]: one random stream per link, from the run's seed;
 //! - [`stats`]: deadline misses, loop jitter, data age, losses;
 //! - [`sampled`]: the deterministic single-process driver (`formation run --clock sampled`);
-//! - [`clock`], [`agent`], [`coordinator`], [`resample`]: the real processes
-//!   (`formation launch --clock realtime`), generic over any [`crate::transport::Transport`].
+//! - [`clock`]: CLOCK_MONOTONIC and absolute-deadline sleeps with deadline-miss accounting, for
+//!   the real processes (`formation launch --clock realtime`); [`agent`], [`coordinator`] and
+//!   [`resample`], which would drive them over any [`crate::transport::Transport`], are not
+//!   built yet.
 //!
 //! The model modules do no I/O and read no clock: the sampled driver and the real processes
 //! call the same code with virtual or real times, which is what makes their statistical

@@ -1,1 +1,1 @@
-//! Resampling (filled below).
+//! Resampling real-time records onto the output grid: not built yet; see issue 13.
