@@ -52,7 +52,6 @@ pub fn shm_needed(plan: &CoordinatorPlan) -> u64 {
     bytes + 2 * services * SERVICE_OVERHEAD
 }
 
-
 /// Refuses a run whose shared memory would not fit in `/dev/shm`.
 pub fn check_shm(plan: &CoordinatorPlan) -> Result<(), TransportError> {
     let need = shm_needed(plan);

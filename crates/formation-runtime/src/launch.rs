@@ -328,8 +328,7 @@ fn settle(
     if !path.exists() {
         // It ended before the run began: an empty trajectory (the header), so that every run
         // folder reads back.
-        let headings = sc.problem.robots.iter().any(|r| r.model.state_len() == 3);
-        crate::output::TrajectoryWriter::create(out, &sc.names, headings)?.finish()?;
+        crate::output::TrajectoryWriter::for_problem(out, &sc.names, &sc.problem)?.finish()?;
     }
     let rows = crate::output::truncate_to_whole_rows(&path).unwrap_or(0);
     let first = culprit.map(|(k, s)| {

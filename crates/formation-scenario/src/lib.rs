@@ -1,5 +1,6 @@
 //! Scenario files: parsing, validation, and building the method a run uses.
 
+pub mod comm;
 pub mod names;
 mod rigidity;
 pub mod schema;
@@ -101,6 +102,8 @@ pub struct Scenario {
     pub rigidity: Option<RigidityReport>,
     /// The edges were chosen from `formation.shape`.
     pub edges_from_shape: bool,
+    /// `[control]` and `[network]`: the sampled and real-time clocks' timing and network model.
+    pub comm: comm::Comm,
 }
 
 /// FNV-1a, 64 bit.

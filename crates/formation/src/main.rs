@@ -23,9 +23,10 @@ use formation_scenario::{Form, Overrides, Scenario, ScenarioError};
 /// shared memory, a coordinator does Method I's λ solve and Method III's projection, and the
 /// result equals the single-process `run` bit for bit.
 ///
-/// Exit status: 0 success, 1 error (I/O, bad options), 2 invalid scenario or refused handshake,
-/// 3 the run stopped on a numerical failure (its outputs up to the failure are written),
-/// 4 a process of a multi-process run died or broke the protocol, 130 interrupted.
+/// Exit status: 0 success, 1 error (I/O, bad options), 2 invalid scenario, refused handshake, or
+/// a host that cannot carry the run (file descriptors, /dev/shm), 3 the run stopped on a
+/// numerical failure (its outputs up to the failure are written), 4 a process of a
+/// multi-process run died, stalled or broke the protocol, 130 interrupted.
 #[derive(Parser, Debug)]
 #[command(name = "formation", version, about, long_about, after_help = EXAMPLES)]
 struct Cli {
@@ -37,6 +38,8 @@ const EXAMPLES: &str = "Examples:
   formation launch configs/ch7-case2.toml                    # one process per robot
   formation run configs/ch7-case1.toml
   formation run configs/ch7-case2.toml --method projection --out /tmp/c2
+  formation run configs/ch7-case2.toml --clock sampled       # every robot on its own clock
+  formation study comm configs/ch7-case2.toml --out /tmp/s   # delay and loss per method
   formation run configs/ch7-case1.toml --method penalty --integrator rk4 --dt 0.0005
   formation plot runs/<run folder>                           # draw a run
   formation view runs/<run folder>                           # the replay page (HTML)
@@ -44,6 +47,27 @@ const EXAMPLES: &str = "Examples:
   formation summary runs/<run folder>                        # the summary again
   formation validate configs/*.toml
   formation rigidity configs/strip10.toml                    # is the formation rigid?";
+
+/// `--clock`.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum ClockArg {
+    /// Every process at every integration stage.
+    Lockstep,
+    /// Every robot on its own virtual clock (one process).
+    Sampled,
+    /// Every robot on its own real clock (one process each).
+    Realtime,
+}
+
+impl From<ClockArg> for formation_runtime::realtime::ClockMode {
+    fn from(c: ClockArg) -> Self {
+        match c {
+            ClockArg::Lockstep => Self::Lockstep,
+            ClockArg::Sampled => Self::Sampled,
+            ClockArg::Realtime => Self::Realtime,
+        }
+    }
+}
 
 #[derive(Subcommand, Debug)]
 enum Command {
@@ -77,6 +101,14 @@ enum Command {
         /// thesis's centralized matrix form; they agree to round-off.
         #[arg(long, value_enum, default_value = "split")]
         form: FormArg,
+        /// lockstep: every robot at every integration stage (the thesis's model); sampled: every
+        /// robot's controller on its own virtual clock (`[control]`), messages through the
+        /// network model (`[network]`), deterministic (same seed, same bytes).
+        #[arg(long, value_enum, default_value = "lockstep")]
+        clock: ClockArg,
+        /// Seed of the network model (default `[network].seed`, else 1).
+        #[arg(long)]
+        seed: Option<u64>,
     },
     /// Run a scenario with every robot as its own process (coordinator + one agent per robot).
     ///
@@ -269,6 +301,11 @@ enum Command {
     /// --html FILE writes the interactive designer instead (drag obstacles and the target,
     /// move the κ slider, export the world as a scenario). Exit 2 without a navigation term.
     Field(formation::field_cmd::FieldArgs),
+    /// Studies beyond the thesis. `study comm SCENARIO`: sweep controller period, network delay
+    /// and loss under each method with every robot on its own sampled clock; writes
+    /// <out>/comm.csv, margins.csv (each method's delay margin: the largest delay at which it
+    /// completes within 3 × its zero-delay formation error) and error/target figures.
+    Study(formation::study::StudyArgs),
     /// Scan κ and report the smallest one whose only minimum is the target.
     ///
     /// For κ = --from, --from + --step, …, --to: the critical points of φ (4.17), found as by
@@ -508,7 +545,7 @@ fn main() -> ExitCode {
         .with_writer(std::io::stderr)
         .init();
     match cli.command {
-        Command::Run { scenario, method, time, out, quiet, form, mcap } => {
+        Command::Run { scenario, method, time, out, quiet, form, mcap, clock, seed } => {
             let opts = RunOptions {
                 scenario,
                 method: method.map(Into::into),
@@ -516,6 +553,8 @@ fn main() -> ExitCode {
                 out,
                 quiet,
                 form: form.into(),
+                clock: clock.into(),
+                seed,
             };
             match execute(&opts) {
                 Ok(r) => {
@@ -530,6 +569,10 @@ fn main() -> ExitCode {
                     if let Some(e) = &r.outcome.error {
                         eprintln!("error: the run stopped at {e}");
                         return ExitCode::from(EXIT_NUMERICAL);
+                    }
+                    if let Some(f) = &r.summary.error {
+                        eprintln!("error: {}", f.message);
+                        return ExitCode::from(formation_runtime::EXIT_PEER);
                     }
                     ExitCode::SUCCESS
                 }
@@ -725,6 +768,10 @@ fn main() -> ExitCode {
                 Err(e) => report(e),
             }
         }
+        Command::Study(args) => match formation::study::study(&args) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => report(e),
+        },
         Command::Field(args) => match formation::field_cmd::field(&args) {
             Ok(()) => ExitCode::SUCCESS,
             Err(e) => report(e),

@@ -132,6 +132,7 @@ pub(super) fn validate(file: &ScenarioFile, check_default_method: bool) -> Resul
     let asked = default_method.filter(|_| check_default_method);
     let methods = methods::methods(&mut c, file, &robots.names, n, m, asked, edges.rigidity.as_ref());
     limits(&mut c, &file.limits);
+    let comm = crate::comm::validate(file, &robots.names, &mut c.issues);
 
     if !c.issues.is_empty() {
         return Err(c.issues);
@@ -172,6 +173,7 @@ pub(super) fn validate(file: &ScenarioFile, check_default_method: bool) -> Resul
         warnings: edges.warnings,
         rigidity: edges.rigidity,
         edges_from_shape: edges.from_shape,
+        comm,
     })
 }
 
