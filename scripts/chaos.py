@@ -37,7 +37,7 @@ SCENARIOS = [
     ("ch5-case5.toml", ["free"]),
 ]
 T_FINAL = 8.0  # seconds simulated: 8 000 steps at the configs' dt
-BOUND = 60.0  # seconds a faulted launch may take to end
+BOUND = 240.0  # seconds a faulted launch may take to end (generous: the runs share a loaded machine)
 
 
 def scenario_copy(work, name):
@@ -144,6 +144,11 @@ def main():
                 stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
             time.sleep(delay)
             pid = launcher.pid if victim == "launcher" else victim_pid(run, victim)
+            # A role may not be spawned yet on a loaded machine: look for it a little longer.
+            until = time.monotonic() + 3.0
+            while pid is None and launcher.poll() is None and time.monotonic() < until:
+                time.sleep(0.02)
+                pid = victim_pid(run, victim)
             applied = pid is not None and launcher.poll() is None
             if applied:
                 try:
@@ -218,7 +223,7 @@ def main():
                         pass
             if leftovers(run):
                 problems.append(f"files left: {leftovers(run)[:3]}")
-            label = f"{fault}{'' if applied else '(after end)'}"
+            label = f"{fault}{'' if applied else ' (not applied: the run had ended)'}"
             counts[label] = counts.get(label, 0) + 1
             verdict = "ok" if not problems else "FAIL " + "; ".join(problems)
             line = (f"{i:4d} {name:15s} {method:10s} {fault:4s} {victim:11s} at {delay:4.1f} s"

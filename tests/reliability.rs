@@ -100,7 +100,8 @@ fn paused_processes_resume_to_the_bytes_of_formation_run() {
     // 20 000 steps: long enough that the pause falls mid-run on any machine. The free method
     // runs a team without [formation] (chapter 5 case 5).
     let formation = long_scenario(work.path(), "ch7-case1.toml", 20.0);
-    let free = long_scenario(work.path(), "ch5-case5.toml", 20.0);
+    // Free agents never wait for each other: 200 000 steps, so the run outlasts the pause.
+    let free = long_scenario(work.path(), "ch5-case5.toml", 200.0);
     let cases: [(&str, String, f64); 8] = [
         ("penalty", "coordinator".into(), 0.25),
         ("penalty", "coordinator".into(), 1.0),
@@ -388,16 +389,29 @@ fn run_files_are_private_to_their_owner() {
     );
 }
 
+/// Runs `script` with `sh -c` in a private mount namespace (where it may mount a small tmpfs);
+/// `None` when this machine cannot make one.
+fn in_mount_namespace(script: &str) -> Option<(ExitStatus, String)> {
+    let probe = Command::new("unshare").args(["--mount", "true"]).status();
+    if !probe.is_ok_and(|s| s.success()) {
+        println!("skipped: this machine cannot make a mount namespace (unshare --mount)");
+        return None;
+    }
+    let child = Command::new("unshare")
+        .args(["--mount", "--propagation", "private", "sh", "-c", script])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let (st, _, err) = finish(child, Duration::from_secs(60));
+    Some((st, err))
+}
+
 /// Item 8: a /dev/shm too small for the run (64 KiB tmpfs in a private mount namespace) is
 /// refused before any process starts, saying what is needed; nothing dies of SIGBUS.
 #[test]
 fn a_full_dev_shm_is_refused_up_front() {
     let _serial = serial();
-    let probe = Command::new("unshare").args(["--mount", "true"]).status();
-    if !probe.is_ok_and(|s| s.success()) {
-        println!("skipped: this machine cannot make a mount namespace (unshare --mount)");
-        return;
-    }
     let work = tempfile::tempdir().unwrap();
     let out = work.path().join("shm");
     let script = format!(
@@ -406,13 +420,7 @@ fn a_full_dev_shm_is_refused_up_front() {
         config("ch7-case1.toml").display(),
         out.display()
     );
-    let child = Command::new("unshare")
-        .args(["--mount", "--propagation", "private", "sh", "-c", &script])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let (st, _, err) = finish(child, Duration::from_secs(60));
+    let Some((st, err)) = in_mount_namespace(&script) else { return };
     assert_eq!(st.code(), Some(2), "{st:?}: {err}");
     assert!(err.contains("/dev/shm") && err.contains("need"), "{err}");
 }
@@ -623,11 +631,6 @@ fn a_quiet_launch_still_prints_its_failure() {
 #[test]
 fn an_output_folder_too_small_is_refused_before_the_run() {
     let _serial = serial();
-    let probe = Command::new("unshare").args(["--mount", "true"]).status();
-    if !probe.is_ok_and(|s| s.success()) {
-        println!("skipped: this machine cannot make a mount namespace (unshare --mount)");
-        return;
-    }
     let work = tempfile::tempdir().unwrap();
     let small = work.path().join("small");
     std::fs::create_dir_all(&small).unwrap();
@@ -639,13 +642,7 @@ fn an_output_folder_too_small_is_refused_before_the_run() {
             config("ch7-case1.toml").display(),
             small.display()
         );
-        let child = Command::new("unshare")
-            .args(["--mount", "--propagation", "private", "sh", "-c", &script])
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
-        let (st, _, err) = finish(child, Duration::from_secs(60));
+        let Some((st, err)) = in_mount_namespace(&script) else { return };
         assert_eq!(st.code(), Some(1), "{cmd}: {err}");
         assert!(err.contains("needs up to") && err.contains("MiB free"), "{cmd}: {err}");
     }

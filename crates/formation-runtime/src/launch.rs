@@ -287,13 +287,24 @@ pub fn launch<T: Transport>(
     let _ = transport.cleanup(&run);
     let coordinator = procs[0].status;
     let culprit = first_failed.filter(|&i| i > 0).and_then(|i| Some((i - 1, procs[i].status?)));
-    let status = settle(&sc, kind, &run, &out, coordinator, culprit, interrupted, opts.timeout)?;
+    let ended = Ended { coordinator, culprit, interrupted };
+    let status = settle(&sc, kind, &run, &out, &ended, opts.timeout)?;
     let status = if status == EXIT_OK && procs.iter().any(|p| p.status.is_some_and(|s| !s.success())) {
         EXIT_PEER
     } else {
         status
     };
     Ok(Launched { run, out, status })
+}
+
+/// How the processes of a run ended, as the launcher saw it.
+struct Ended {
+    /// The coordinator's status (`None`: never reaped).
+    coordinator: Option<ExitStatus>,
+    /// The agent (robot index) that failed first, before anyone else ended, and how.
+    culprit: Option<(usize, ExitStatus)>,
+    /// Whether the launcher was asked to stop (SIGINT/SIGTERM).
+    interrupted: bool,
 }
 
 /// After every process is gone: make sure the run folder says what happened, and pick the
@@ -303,11 +314,10 @@ fn settle(
     kind: MethodKind,
     run: &RunId,
     out: &Path,
-    coordinator: Option<ExitStatus>,
-    culprit: Option<(usize, ExitStatus)>,
-    interrupted: bool,
+    ended: &Ended,
     timeout: Duration,
 ) -> Result<u8> {
+    let Ended { coordinator, culprit, interrupted } = *ended;
     let code = coordinator.and_then(|s| s.code()).map(|c| c.clamp(0, 255) as u8);
     let documented = matches!(
         code,
