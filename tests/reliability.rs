@@ -559,6 +559,10 @@ fn unbounded_inputs_are_refused_naming_the_field_and_the_fix() {
 #[test]
 fn the_launcher_surfaces_a_file_descriptor_refusal() {
     let _serial = serial();
+    if !Command::new("prlimit").arg("--version").output().is_ok_and(|o| o.status.success()) {
+        println!("skipped: no prlimit (util-linux) on this machine");
+        return;
+    }
     let work = tempfile::tempdir().unwrap();
     let out = work.path().join("fd");
     let child = Command::new("prlimit")
