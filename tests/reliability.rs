@@ -372,7 +372,11 @@ fn run_files_are_private_to_their_owner() {
                     "--",
                     "sh",
                     "-c",
-                    &format!("printf 0123456789abcdef >> '{}'", f.display()),
+                    // Opens the existing file only (a file removed meanwhile is not created).
+                    &format!(
+                        "printf 0123456789abcdef | dd of='{}' conv=notrunc,nocreat status=none",
+                        f.display()
+                    ),
                 ])
                 .stderr(Stdio::null())
                 .status()
