@@ -302,6 +302,14 @@ fn join(run: &RunId, me: Member, n: usize) -> Result<Participant, TransportError
     Ok(p)
 }
 
+/// Leaves the run: drops this process's node, and if it was the last process of the run (a
+/// hand-started role ending on its own, say), removes the files iceoryx2 keeps of it;
+/// [`purge_run_files`](crate::purge_run_files) refuses while any other node is alive.
+fn leave(run: &RunId, p: Participant) {
+    drop(p);
+    let _ = crate::purge::purge_run_files(run);
+}
+
 impl Transport for Iceoryx2 {
     fn name(&self) -> &'static str {
         "iceoryx2"
@@ -366,6 +374,9 @@ impl Transport for Iceoryx2 {
         let mut link = IpcAgent { t: &topics, waits };
         let r = f(&mut link);
         drop(link);
+        drop(ws);
+        drop(topics);
+        leave(run, p);
         Ok(r)
     }
 
@@ -427,6 +438,9 @@ impl Transport for Iceoryx2 {
         let mut link = IpcCoordinator { t: &topics, waits };
         let r = f(&mut link);
         drop(link);
+        drop(ws);
+        drop(topics);
+        leave(run, p);
         Ok(r)
     }
 

@@ -152,4 +152,9 @@ fn fan_in_receives_from_every_topic_with_its_index_and_is_bounded() {
             e => panic!("expected a timeout, got {e:?}"),
         }
     }
+    // Nothing of the run stays in /dev/shm.
+    drop(senders);
+    drop(rx);
+    formation_ipc::purge_run_files(&run).unwrap();
+    assert!(formation_ipc::run_files(&run).is_empty());
 }

@@ -161,8 +161,7 @@ pub fn launch<T: Transport>(
         ))?,
     };
     let out = opts.out.clone().unwrap_or_else(|| PathBuf::from("runs").join(run.as_str()));
-    crate::output::create_run_dir(&out)?;
-    crate::space::check_output_space(&out, sc.sim.grid(&sc.problem.kinks()).planned_steps() as u64, n)?;
+    crate::output::prepare_run_dir(&out, &sc)?;
     let secret = RunSecret::generate()?;
     let exe = match &opts.exe {
         Some(e) => e.clone(),

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 use std::time::{Duration, Instant as Clock};
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use formation_core::method::MethodKind;
 use formation_core::sim::{Outcome, Simulation};
 
@@ -63,15 +63,7 @@ pub fn execute(opts: &RunOptions) -> Result<RunResult> {
         }
     }
     let method = sc.build_method(kind, opts.form)?;
-    let out_dir = opts.out.clone().unwrap_or_else(|| default_out_dir(sc.name(), kind.name()));
-    std::fs::create_dir_all(&out_dir)
-        .with_context(|| format!("cannot create the output folder {}", out_dir.display()))?;
-    formation_runtime::space::check_output_space(
-        &out_dir,
-        sc.sim.grid(&sc.problem.kinks()).planned_steps() as u64,
-        sc.problem.n(),
-    )?;
-    let mut traj = TrajectoryWriter::for_problem(&out_dir, &sc.names, &sc.problem)?;
+    let (out_dir, mut traj) = outputs(opts, &sc, kind)?;
 
     let mut sim = Simulation::new(sc.problem.clone(), method, &sc.init, sc.sim)
         .map_err(|e| anyhow::anyhow!("{}: cannot start: {e}", sc.path.display()))?;
@@ -102,6 +94,15 @@ pub fn execute(opts: &RunOptions) -> Result<RunResult> {
     Ok(RunResult { out_dir, outcome, summary, wall })
 }
 
+/// The run folder (prepared: private, room for the trajectory) and its trajectory file, with
+/// the columns every clock writes (headings, a moving target's columns).
+fn outputs(opts: &RunOptions, sc: &Scenario, kind: MethodKind) -> Result<(PathBuf, TrajectoryWriter)> {
+    let out_dir = opts.out.clone().unwrap_or_else(|| default_out_dir(sc.name(), kind.name()));
+    formation_runtime::output::prepare_run_dir(&out_dir, sc)?;
+    let traj = TrajectoryWriter::for_problem(&out_dir, &sc.names, &sc.problem)?;
+    Ok((out_dir, traj))
+}
+
 /// `--clock sampled`: every robot on its own virtual clock, the network modelled; the same
 /// outputs as a lock-step run plus summary.json's `comm` section. A robot that died makes the
 /// run fail naming it (after the others came to rest).
@@ -110,16 +111,7 @@ fn execute_sampled(opts: &RunOptions, sc: &Scenario, kind: MethodKind) -> Result
         anyhow::bail!("--clock sampled runs the split form (each robot its own controller): drop --form");
     }
     let comm = sampled::with_seed(&sc.comm, opts.seed);
-    let out_dir = opts.out.clone().unwrap_or_else(|| default_out_dir(sc.name(), kind.name()));
-    std::fs::create_dir_all(&out_dir)
-        .with_context(|| format!("cannot create the output folder {}", out_dir.display()))?;
-    formation_runtime::space::check_output_space(
-        &out_dir,
-        sc.sim.grid(&sc.problem.kinks()).planned_steps() as u64,
-        sc.problem.n(),
-    )?;
-    // The same columns as a lock-step run's (headings, a moving target's columns).
-    let mut traj = TrajectoryWriter::for_problem(&out_dir, &sc.names, &sc.problem)?;
+    let (out_dir, mut traj) = outputs(opts, sc, kind)?;
     let mut progress =
         Progress::new(format!("{} · {} · sampled", sc.name(), kind.name()), sc.sim.t_final, opts.quiet);
     let mut write_err: Option<anyhow::Error> = None;

@@ -47,6 +47,14 @@ pub fn default_out_dir(scenario: &str, method: &str) -> PathBuf {
     PathBuf::from("runs").join(format!("{scenario}-{method}-{}", timestamp()))
 }
 
+/// Creates the run folder of `sc` (see [`create_run_dir`]) and refuses it if its file system
+/// cannot hold the run's trajectory: the one preparation `run` and `launch` share.
+pub fn prepare_run_dir(dir: &Path, sc: &formation_scenario::Scenario) -> Result<()> {
+    create_run_dir(dir)?;
+    let steps = sc.sim.grid(&sc.problem.kinks()).planned_steps() as u64;
+    crate::space::check_output_space(dir, steps, sc.problem.n())
+}
+
 /// Creates the run folder (and its parents) readable and writable by its owner only: the run's
 /// outputs and logs are nobody else's business.
 pub fn create_run_dir(dir: &Path) -> Result<()> {
