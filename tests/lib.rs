@@ -82,10 +82,12 @@ pub fn finish(mut child: Child, limit: Duration) -> (ExitStatus, String, String)
     }
 }
 
+/// Runs `formation <args>` to its end, at most `limit`.
 pub fn run_to(args: &[&str], limit: Duration) -> (ExitStatus, String, String) {
     finish(start(args), limit)
 }
 
+/// The data rows of a trajectory CSV (empty cells are NaN).
 pub fn csv_rows(path: &Path) -> Vec<Vec<f64>> {
     std::fs::read_to_string(path)
         .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
@@ -95,6 +97,7 @@ pub fn csv_rows(path: &Path) -> Vec<Vec<f64>> {
         .collect()
 }
 
+/// The run folder's summary.json, untyped.
 pub fn summary(dir: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).expect("summary.json"))
         .expect("json")
@@ -117,6 +120,25 @@ pub fn max_position_difference(a: &Path, b: &Path, robots: usize) -> f64 {
     worst
 }
 
+/// Files of the run in /dev/shm and /tmp/iceoryx2 (iceoryx2 prefixes them with the run id).
+pub fn leftovers(run: &str) -> Vec<PathBuf> {
+    let needle = format!("iox2_fm_{run}.");
+    let mut found = Vec::new();
+    let mut stack = vec![PathBuf::from("/dev/shm"), PathBuf::from("/tmp/iceoryx2")];
+    while let Some(dir) = stack.pop() {
+        let Ok(entries) = std::fs::read_dir(&dir) else { continue };
+        for e in entries.flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if e.file_name().to_string_lossy().starts_with(&needle) {
+                found.push(p);
+            }
+        }
+    }
+    found
+}
+
 /// Processes whose command line mentions `needle`.
 pub fn processes_with(needle: &str) -> Vec<u32> {
     let mut pids = Vec::new();
@@ -131,6 +153,7 @@ pub fn processes_with(needle: &str) -> Vec<u32> {
     pids
 }
 
+/// A run id unique to this test process and moment.
 pub fn unique(tag: &str) -> String {
     let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().subsec_nanos();
     format!("t{tag}-{}-{nanos:x}", std::process::id())

@@ -8,28 +8,9 @@ use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
 use formation_tests::{
-    config, csv_rows, finish, formation_bin, long_scenario, max_position_difference, processes_with, run_to,
-    serial, start, summary, unique,
+    config, csv_rows, finish, formation_bin, leftovers, long_scenario, max_position_difference,
+    processes_with, run_to, serial, start, summary, unique,
 };
-
-/// Files of the run in /dev/shm and /tmp/iceoryx2 (iceoryx2 prefixes them with the run id).
-fn leftovers(run: &str) -> Vec<PathBuf> {
-    let needle = format!("iox2_fm_{run}.");
-    let mut found = Vec::new();
-    let mut stack = vec![PathBuf::from("/dev/shm"), PathBuf::from("/tmp/iceoryx2")];
-    while let Some(dir) = stack.pop() {
-        let Ok(entries) = std::fs::read_dir(&dir) else { continue };
-        for e in entries.flatten() {
-            let p = e.path();
-            if p.is_dir() {
-                stack.push(p);
-            } else if e.file_name().to_string_lossy().starts_with(&needle) {
-                found.push(p);
-            }
-        }
-    }
-    found
-}
 
 /// Launches a 200 s copy of ch7 case 1 under `method`, lets it run 1.5 s, then SIGKILLs the
 /// run's process whose command line contains `victim`. Returns the launcher's exit status and

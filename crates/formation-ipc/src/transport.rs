@@ -302,6 +302,14 @@ fn join(run: &RunId, me: Member, n: usize) -> Result<Participant, TransportError
     Ok(p)
 }
 
+/// Leaves the run: drops this process's node, and if it was the last process of the run (a
+/// hand-started role ending on its own, say), removes the files iceoryx2 keeps of it;
+/// [`purge_run_files`](crate::purge_run_files) refuses while any other node is alive.
+fn leave(run: &RunId, p: Participant) {
+    drop(p);
+    let _ = crate::purge::purge_run_files(run);
+}
+
 impl Transport for Iceoryx2 {
     fn name(&self) -> &'static str {
         "iceoryx2"
@@ -366,6 +374,9 @@ impl Transport for Iceoryx2 {
         let mut link = IpcAgent { t: &topics, waits };
         let r = f(&mut link);
         drop(link);
+        drop(ws);
+        drop(topics);
+        leave(run, p);
         Ok(r)
     }
 
@@ -427,6 +438,9 @@ impl Transport for Iceoryx2 {
         let mut link = IpcCoordinator { t: &topics, waits };
         let r = f(&mut link);
         drop(link);
+        drop(ws);
+        drop(topics);
+        leave(run, p);
         Ok(r)
     }
 
@@ -435,6 +449,11 @@ impl Transport for Iceoryx2 {
         if !swept.is_empty() {
             tracing::info!(runs = swept.len(), "removed the leftovers of crashed runs");
         }
+        // The children inherit the launcher's limits: the coordinator, the process with the
+        // most services, must fit in them (checked here so the launcher, not only the
+        // coordinator's log, says so).
+        let n = plan.n();
+        resources::ensure_fds("coordinator", if plan.uplinks { 2 * n } else { 0 }, n)?;
         resources::check_shm(plan)
     }
 

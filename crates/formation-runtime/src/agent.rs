@@ -19,7 +19,7 @@ use crate::protocol::agent_to_agent::UpMsg;
 use crate::protocol::agent_to_coordinator::{AgentReport, Hello, RecMsg, Status, RECORD_STATE_MAX};
 use crate::protocol::coordinator_to_agent::{Control, RECORD_WINDOW};
 use crate::protocol::wire::{Codec, Sequence};
-use crate::protocol::{check_stage, log_ignored, StageKey, PROTOCOL_VERSION};
+use crate::protocol::{check_stage, note_ignored, StageKey, PROTOCOL_VERSION};
 use crate::transport::{AgentLink, AgentPlan, Transport};
 use crate::wait::{WaitError, Waiter};
 use crate::{neighbours, RunSpec, EXIT_NUMERICAL, EXIT_OK, EXIT_PEER, EXIT_REFUSED, EXIT_TERMINATED};
@@ -307,8 +307,7 @@ impl<'a> Agent<'a> {
             let (h, c) = match self.codec.open_control(&self.inbox) {
                 Ok(v) => v,
                 Err(e) => {
-                    log_ignored("ctl", &self.inbox, &e);
-                    self.report.skipped += 1;
+                    note_ignored(&mut self.report.skipped, "ctl", &self.inbox, &e);
                     continue;
                 }
             };
@@ -451,7 +450,7 @@ impl<'a> Agent<'a> {
         let all = self.peers();
         link.check_peers(&all).map_err(|g| PeerFault::Gone { role: g.peer.role, evidence: g.evidence })?;
         let start = Clock::now();
-        let mut grid = sc.sim.grid(p.formation.kinks());
+        let mut grid = sc.sim.grid(&p.kinks());
         let mut stepper = Stepper::new(sc.sim.integrator, self.local.len());
         self.record(link, 0, sc.sim.t0)?;
         let mut step: u64 = 0;
@@ -527,8 +526,7 @@ impl<'a> Agent<'a> {
                 let (h, m) = match codec.open_down(inbox) {
                     Ok(v) => v,
                     Err(e) if !e.verified() => {
-                        log_ignored(&format!("down/{robot}"), inbox, &e);
-                        *skipped += 1;
+                        note_ignored(skipped, &format!("down/{robot}"), inbox, &e);
                         continue;
                     }
                     Err(e) => return Err(fault(format!("a downlink that {e}"))),
@@ -587,8 +585,7 @@ impl<'a> Agent<'a> {
                         let (h, m) = match codec.open_up(inbox) {
                             Ok(v) => v,
                             Err(e) if !e.verified() => {
-                                log_ignored(&format!("up/{j}"), inbox, &e);
-                                report.skipped += 1;
+                                note_ignored(&mut report.skipped, &format!("up/{j}"), inbox, &e);
                                 continue;
                             }
                             Err(e) => return Err(fault(format!("an uplink that {e}"))),

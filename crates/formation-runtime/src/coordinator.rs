@@ -26,7 +26,7 @@ use crate::output::{
 use crate::protocol::agent_to_coordinator::{AgentReport, Hello, RecMsg, Status, RECORD_STATE_MAX};
 use crate::protocol::coordinator_to_agent::{Admitted, Control, DownMsg, ACK_EVERY};
 use crate::protocol::wire::{Codec, Sequence};
-use crate::protocol::{check_stage, log_ignored, StageKey, PROTOCOL_VERSION};
+use crate::protocol::{check_stage, note_ignored, StageKey, PROTOCOL_VERSION};
 use crate::transport::{CoordinatorLink, CoordinatorPlan, Evidence, Transport};
 use crate::wait::{WaitError, Waiter};
 use crate::{neighbours, RunSpec, EXIT_NUMERICAL, EXIT_OK, EXIT_PEER, EXIT_REFUSED, EXIT_TERMINATED};
@@ -118,7 +118,7 @@ struct Book<'a> {
 impl<'a> Book<'a> {
     fn new(sc: &Scenario, method: &'a mut dyn Split) -> Self {
         let p = &sc.problem;
-        let last = sc.sim.grid(p.formation.kinks()).planned_steps() as u64;
+        let last = sc.sim.grid(&p.kinks()).planned_steps() as u64;
         let x = vec![0.0; method.state_len()];
         Self {
             method,
@@ -234,6 +234,8 @@ struct Coordinator<'s, 'b> {
     stage_count: u64,
     frame: Vec<u8>,
     inbox: Vec<u8>,
+    /// Frames that did not open (forged, corrupted, another run's), dropped.
+    ignored: u64,
 }
 
 impl<'s, 'b> Coordinator<'s, 'b> {
@@ -265,6 +267,7 @@ impl<'s, 'b> Coordinator<'s, 'b> {
             stage_count: 0,
             frame: Vec::with_capacity(crate::protocol::wire::MAX_FRAME),
             inbox: Vec::with_capacity(crate::protocol::wire::MAX_FRAME),
+            ignored: 0,
         }
     }
 
@@ -294,7 +297,7 @@ impl<'s, 'b> Coordinator<'s, 'b> {
             Err(Err(reason)) => {
                 error!("refusing the run: {reason}");
                 let _ = self.send_control(link, &Control::Stop { ok: false, reason });
-                self.linger(link);
+                self.linger(link, None);
                 return Ok(EXIT_REFUSED);
             }
             Err(Ok(())) => {
@@ -308,8 +311,7 @@ impl<'s, 'b> Coordinator<'s, 'b> {
             info!(robot = h.robot, name = %h.name, pid = h.pid, instance = format!("{:016x}", h.instance), "agent admitted");
         }
         std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
-        let headings = self.sc.problem.robots.iter().any(|r| r.model.state_len() == 3);
-        let mut traj = TrajectoryWriter::create(out, &self.sc.names, headings)?;
+        let mut traj = TrajectoryWriter::for_problem(out, &self.sc.names, &self.sc.problem)?;
         let members: Vec<Admitted> =
             hellos.iter().map(|h| Admitted { robot: h.robot, instance: h.instance }).collect();
         if let Err(e) = self.send_control(link, &Control::Start { members, coordinator: self.me.instance }) {
@@ -372,8 +374,7 @@ impl<'s, 'b> Coordinator<'s, 'b> {
                 .collect(),
         });
         summary.write(out)?;
-        self.linger(link);
-        Ok(match end {
+        let code = match &end {
             End::Completed => {
                 info!(steps = outcome.steps, wall_s = wall.as_secs_f64(), "run completed");
                 EXIT_OK
@@ -390,14 +391,24 @@ impl<'s, 'b> Coordinator<'s, 'b> {
                 warn!("run terminated by signal");
                 EXIT_TERMINATED
             }
-        })
+        };
+        // The robot at fault (stuck, or gone) will not answer: nobody waits for it.
+        let at_fault = match &end {
+            End::Peer { robot, .. } => *robot,
+            _ => None,
+        };
+        self.linger(link, at_fault);
+        Ok(code)
     }
 
-    /// Stays until every agent that was seen has left, or [`LINGER`] has passed.
-    fn linger(&mut self, link: &mut dyn CoordinatorLink) {
+    /// Stays until every agent that was seen (but `skip`) has left, or [`LINGER`] has passed.
+    fn linger(&mut self, link: &mut dyn CoordinatorLink, skip: Option<usize>) {
         let until = Clock::now() + LINGER;
         while Clock::now() < until {
-            let left = self.members.iter().all(|m| m.instance.is_none() || link.check_peers(&[*m]).is_err());
+            let left =
+                self.members.iter().enumerate().all(|(r, m)| {
+                    Some(r) == skip || m.instance.is_none() || link.check_peers(&[*m]).is_err()
+                });
             if left {
                 return;
             }
@@ -425,7 +436,7 @@ impl<'s, 'b> Coordinator<'s, 'b> {
                 let (h, st) = match self.codec.open_status(&self.inbox) {
                     Ok(v) => v,
                     Err(e) => {
-                        log_ignored("status", &self.inbox, &e);
+                        note_ignored(&mut self.ignored, "status", &self.inbox, &e);
                         continue;
                     }
                 };
@@ -518,7 +529,7 @@ impl<'s, 'b> Coordinator<'s, 'b> {
             let (h, st) = match self.codec.open_status(&self.inbox) {
                 Ok(v) => v,
                 Err(e) => {
-                    log_ignored("status", &self.inbox, &e);
+                    note_ignored(&mut self.ignored, "status", &self.inbox, &e);
                     continue;
                 }
             };
@@ -663,7 +674,7 @@ impl<'s, 'b> Coordinator<'s, 'b> {
             let (h, m) = match self.codec.open_record(&self.inbox) {
                 Ok(v) => v,
                 Err(e) => {
-                    log_ignored("rec", &self.inbox, &e);
+                    note_ignored(&mut self.ignored, "rec", &self.inbox, &e);
                     continue;
                 }
             };
@@ -713,7 +724,7 @@ impl<'s, 'b> Coordinator<'s, 'b> {
         let waited = Clock::now();
         let deadline = waited + self.spec.timeout;
         let names = &self.sc.names;
-        let Self { codec, inbox, seq_up, members, up, waiter, .. } = &mut *self;
+        let Self { codec, inbox, seq_up, members, up, waiter, ignored, .. } = &mut *self;
         let peers: Vec<Peer> = members.clone();
         let r = waiter.until(link, deadline, &peers, |link| {
             for j in 0..n {
@@ -735,7 +746,7 @@ impl<'s, 'b> Coordinator<'s, 'b> {
                     let (h, m) = match codec.open_up(inbox) {
                         Ok(v) => v,
                         Err(e) if !e.verified() => {
-                            log_ignored(&format!("up/{j}"), inbox, &e);
+                            note_ignored(ignored, &format!("up/{j}"), inbox, &e);
                             continue;
                         }
                         Err(e) => return Err(bad(format!("an uplink that {e}"))),
@@ -781,7 +792,7 @@ impl<'s, 'b> Coordinator<'s, 'b> {
         }
         if method.has_coordinator() {
             let tab = sc.sim.integrator.tableau();
-            let mut grid = sc.sim.grid(p.formation.kinks());
+            let mut grid = sc.sim.grid(&p.kinks());
             let mut step: u64 = 0;
             while let Some((t0, t1)) = grid.next_step() {
                 step += 1;
@@ -838,13 +849,20 @@ impl<'s, 'b> Coordinator<'s, 'b> {
                     (!self.book.complete() && pending) || (self.book.complete() && self.reports[r].is_none())
                 })
                 .collect();
-            let limit = self.spec.timeout + crate::COORDINATOR_GRACE;
+            // Under Method II the agents wait for each other: a stuck robot's neighbours see it
+            // first (after the timeout) and say so; the coordinator, which sees everyone fall
+            // silent, waits COORDINATOR_GRACE longer so that their reports name the robot.
+            // Otherwise (free, and the tail of I and III) only the coordinator can tell.
+            let coupled = !method.has_coordinator() && !p.formation.is_empty();
+            let limit =
+                if coupled { self.spec.timeout + crate::COORDINATOR_GRACE } else { self.spec.timeout };
             let deadline = awaited.iter().map(|&r| self.progress[r] + limit).min().unwrap_or(waited + limit);
             let peers: Vec<Peer> = awaited.iter().map(|&r| self.members[r]).collect();
             if Clock::now() >= deadline {
                 let stuck: Vec<usize> =
                     awaited.iter().copied().filter(|&r| self.progress[r] + limit <= Clock::now()).collect();
                 let silent = stuck.first().map_or(limit, |&r| self.progress[r].elapsed());
+
                 return Err(self.blame(link, WaitError::Timeout { waited: silent }, &stuck));
             }
             // Records do not wake the coordinator (one wake-up per record would cost n per

@@ -19,7 +19,7 @@ use formation_core::sim::{Outcome, Probe};
 use formation_core::{Instant, Vec2};
 use formation_scenario::{Overrides, Scenario};
 
-use crate::ids::RunId;
+use crate::ids::{Role, RunId};
 use crate::output::{read_trajectory, RunFailure, RunForm, Summary};
 use crate::secret::RunSecret;
 use crate::transport::{CoordinatorPlan, Transport};
@@ -197,7 +197,7 @@ pub fn launch<T: Transport>(
         ))?,
     };
     let out = opts.out.clone().unwrap_or_else(|| PathBuf::from("runs").join(run.as_str()));
-    crate::output::create_run_dir(&out)?;
+    crate::output::prepare_run_dir(&out, &sc)?;
     let secret = RunSecret::generate()?;
     let exe = match &opts.exe {
         Some(e) => e.clone(),
@@ -277,11 +277,18 @@ pub fn launch<T: Transport>(
     }
     let mut interrupted = false;
     let mut grace: Option<(Clock, bool)> = None; // (since, SIGTERM already sent)
+                                                 // The first process that ended, if it failed: the likely cause when the coordinator could
+                                                 // not say (an agent killed before the run started, say).
+    let mut first_failed: Option<usize> = None;
     loop {
-        for p in &mut procs {
+        let anyone_ended = procs.iter().any(|p| p.status.is_some());
+        for (i, p) in procs.iter_mut().enumerate() {
             if p.status.is_none() {
                 if let Ok(Some(s)) = p.child.try_wait() {
                     p.status = Some(s);
+                    if !anyone_ended && !s.success() && first_failed.is_none() {
+                        first_failed = Some(i);
+                    }
                     if !s.success() && !opts.quiet {
                         eprintln!("  {} ended: {}", p.label, describe(&s));
                     }
@@ -296,12 +303,16 @@ pub fn launch<T: Transport>(
             signal_group(pgid, libc::SIGTERM);
             grace = Some((Clock::now(), true));
         }
-        // Once the coordinator or any process has ended, the rest get 3 s to follow, then
-        // SIGTERM, then SIGKILL 2 s later.
+        // Once any process has ended, the rest get 3 s to follow (they see it gone and stop on
+        // their own); once the coordinator has ended, the run's outcome is written and 1 s is
+        // enough. Then SIGCONT and SIGTERM (a stopped process handles SIGTERM only once
+        // continued), then SIGKILL 2 s later.
         let someone_ended = procs.iter().any(|p| p.status.is_some());
+        let follow = if procs[0].status.is_some() { Duration::from_secs(1) } else { Duration::from_secs(3) };
         match grace {
             None if someone_ended => grace = Some((Clock::now(), false)),
-            Some((since, false)) if since.elapsed() > Duration::from_secs(3) => {
+            Some((since, false)) if since.elapsed() > follow => {
+                signal_group(pgid, libc::SIGCONT);
                 signal_group(pgid, libc::SIGTERM);
                 grace = Some((Clock::now(), true));
             }
@@ -315,13 +326,25 @@ pub fn launch<T: Transport>(
     // Everyone is reaped; remove what the transport keeps of the run.
     let _ = transport.cleanup(&run);
     let coordinator = procs[0].status;
-    let status = settle(&sc, kind, &run, &out, coordinator, interrupted, opts.timeout)?;
+    let culprit = first_failed.filter(|&i| i > 0).and_then(|i| Some((i - 1, procs[i].status?)));
+    let ended = Ended { coordinator, culprit, interrupted };
+    let status = settle(&sc, kind, &run, &out, &ended, opts.timeout)?;
     let status = if status == EXIT_OK && procs.iter().any(|p| p.status.is_some_and(|s| !s.success())) {
         EXIT_PEER
     } else {
         status
     };
     Ok(Launched { run, out, status })
+}
+
+/// How the processes of a run ended, as the launcher saw it.
+struct Ended {
+    /// The coordinator's status (`None`: never reaped).
+    coordinator: Option<ExitStatus>,
+    /// The agent (robot index) that failed first, before anyone else ended, and how.
+    culprit: Option<(usize, ExitStatus)>,
+    /// Whether the launcher was asked to stop (SIGINT/SIGTERM).
+    interrupted: bool,
 }
 
 /// After every process is gone: make sure the run folder says what happened, and pick the
@@ -331,10 +354,10 @@ fn settle(
     kind: MethodKind,
     run: &RunId,
     out: &Path,
-    coordinator: Option<ExitStatus>,
-    interrupted: bool,
+    ended: &Ended,
     timeout: Duration,
 ) -> Result<u8> {
+    let Ended { coordinator, culprit, interrupted } = *ended;
     let code = coordinator.and_then(|s| s.code()).map(|c| c.clamp(0, 255) as u8);
     let documented = matches!(
         code,
@@ -352,9 +375,23 @@ fn settle(
     // whole rows, and the launcher writes the summary from them.
     let how = coordinator.map_or("was never reaped".to_string(), |s| describe(&s));
     let path = out.join("trajectory.csv");
+    if !path.exists() {
+        // It ended before the run began: an empty trajectory (the header), so that every run
+        // folder reads back.
+        crate::output::TrajectoryWriter::for_problem(out, &sc.names, &sc.problem)?.finish()?;
+    }
     let rows = crate::output::truncate_to_whole_rows(&path).unwrap_or(0);
-    let message =
-        format!("the coordinator ended without a summary ({how}); the trajectory keeps {rows} whole rows");
+    let first = culprit.map(|(k, s)| {
+        format!(
+            "{} ended first ({}), then ",
+            crate::fault::who(Role::Agent(k as u32), &sc.names),
+            describe(&s)
+        )
+    });
+    let message = format!(
+        "{}the coordinator ended without a summary ({how}); the trajectory keeps {rows} whole rows",
+        first.unwrap_or_default()
+    );
     let outcome = outcome_of(sc, &path);
     let mut summary = Summary::new(sc, kind, RunForm::MultiProcess, &outcome, Duration::ZERO, &path);
     if interrupted {
@@ -363,7 +400,7 @@ fn settle(
         summary.fail(RunFailure {
             step: None,
             t: outcome.metrics.samples.checked_sub(1).map(|_| outcome.metrics.t_final),
-            robot: None,
+            robot: culprit.and_then(|(k, _)| sc.names.get(k).cloned()),
             cause: message.clone(),
             message: message.clone(),
         });

@@ -1,6 +1,7 @@
 //! Properties of the wire decoders (the proptest versions of fuzz/'s targets): random bytes
-//! never panic any decoder, every valid frame of every kind round-trips bit for bit, and every
-//! single-byte change of a valid frame is rejected.
+//! never panic any decoder, a correctly authenticated frame around an arbitrary body never
+//! panics one either, every valid frame of every kind round-trips bit for bit, and every
+//! single-byte change or truncation of a valid frame is rejected.
 
 use formation_runtime::fault::PeerFault;
 use formation_runtime::ids::Role;
@@ -8,13 +9,50 @@ use formation_runtime::protocol::agent_to_agent::UpMsg;
 use formation_runtime::protocol::agent_to_coordinator::{AgentReport, Hello, RecMsg, Status};
 use formation_runtime::protocol::control::Request;
 use formation_runtime::protocol::coordinator_to_agent::{Admitted, Control, DownMsg};
-use formation_runtime::protocol::wire::{Codec, WireError, HEADER_LEN, MAX_FRAME};
+use formation_runtime::protocol::wire::{Codec, WireError, HEADER_LEN, MAC_LEN, MAGIC, MAX_BLOB, MAX_FRAME, WIRE_VERSION};
 use formation_runtime::secret::RunSecret;
 use formation_runtime::transport::Evidence;
 use proptest::prelude::*;
 
+const TAG: u64 = 0x5eed_0f_5eed;
+const KEY: [u8; 32] = [3; 32];
+
 fn codec(sender: u32, instance: u64) -> Codec {
-    Codec::new(0x5eed_0f_5eed, &RunSecret::from_bytes([3; 32]), sender, instance)
+    Codec::new(TAG, &RunSecret::from_bytes(KEY), sender, instance)
+}
+
+/// Every decoder on `frame`; how many accepted it (panics are what the callers look for).
+fn open_all(c: &Codec, frame: &[u8]) -> usize {
+    [
+        c.open(frame).is_ok(),
+        c.open_up(frame).is_ok(),
+        c.open_down(frame).is_ok(),
+        c.open_record(frame).is_ok(),
+        c.open_status(frame).is_ok(),
+        c.open_control(frame).is_ok(),
+    ]
+    .into_iter()
+    .filter(|&ok| ok)
+    .count()
+}
+
+/// A frame of `kind` with `body`, header and MAC as a holder of the run's secret would write
+/// them (so that the body decoders behind the MAC are reached).
+fn sealed(kind: u8, sender: u32, seq: u64, body: &[u8]) -> Vec<u8> {
+    let mut f = Vec::with_capacity(HEADER_LEN + body.len() + MAC_LEN);
+    f.extend_from_slice(&MAGIC);
+    f.push(WIRE_VERSION);
+    f.push(kind);
+    f.extend_from_slice(&sender.to_le_bytes());
+    f.extend_from_slice(&TAG.to_le_bytes());
+    f.extend_from_slice(&77u64.to_le_bytes());
+    f.extend_from_slice(&seq.to_le_bytes());
+    f.extend_from_slice(&(body.len() as u32).to_le_bytes());
+    f.extend_from_slice(&0u32.to_le_bytes());
+    f.extend_from_slice(body);
+    let mac = blake3::keyed_hash(&KEY, &f);
+    f.extend_from_slice(&mac.as_bytes()[..MAC_LEN]);
+    f
 }
 
 /// Any f64 bit pattern (NaNs, infinities, subnormals, −0).
@@ -171,14 +209,20 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 2000, ..ProptestConfig::default() })]
 
     #[test]
-    fn random_bytes_never_panic_a_decoder(bytes in proptest::collection::vec(any::<u8>(), 0..MAX_FRAME + 64)) {
-        let c = codec(0, 1);
-        let _ = c.open(&bytes);
-        let _ = c.open_up(&bytes);
-        let _ = c.open_down(&bytes);
-        let _ = c.open_record(&bytes);
-        let _ = c.open_status(&bytes);
-        let _ = c.open_control(&bytes);
+    fn random_bytes_never_open_and_never_panic(bytes in proptest::collection::vec(any::<u8>(), 0..MAX_FRAME + 64)) {
+        prop_assert_eq!(open_all(&codec(0, 1), &bytes), 0);
+    }
+
+    #[test]
+    fn an_authenticated_frame_with_any_body_never_panics(
+        kind in 0u8..8,
+        sender in any::<u32>(),
+        seq in any::<u64>(),
+        body in proptest::collection::vec(any::<u8>(), 0..(MAX_BLOB + 16)),
+    ) {
+        let f = sealed(kind, sender, seq, &body);
+        // At most the generic open and the kind's own decoder can accept it.
+        prop_assert!(open_all(&codec(1, 77), &f) <= 2);
     }
 
     #[test]
@@ -212,5 +256,11 @@ proptest! {
         g[i] ^= flip;
         prop_assert!(decode_again(&codec(1, 2), &m, &g).is_err(), "byte {} of {} changed by {:#04x}", i, f.len(), flip);
         prop_assert!(codec(1, 2).open(&g).is_err());
+    }
+
+    #[test]
+    fn every_truncation_is_rejected(m in msg(), cut in any::<prop::sample::Index>()) {
+        let f = encode(&codec(1, 2), 3, &m);
+        prop_assert_eq!(open_all(&codec(1, 2), &f[..cut.index(f.len())]), 0);
     }
 }

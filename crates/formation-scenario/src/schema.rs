@@ -31,6 +31,12 @@ pub struct ScenarioFile {
     /// Numerical safeguards.
     #[serde(default)]
     pub limits: LimitsCfg,
+    /// Controller timing of the sampled and real-time clocks (absent: every robot at `dt`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub control: Option<ControlCfg>,
+    /// The network model of the sampled and real-time clocks (absent: a perfect network).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub network: Option<NetworkCfg>,
 }
 
 /// `[scenario]`
@@ -66,12 +72,19 @@ fn default_integrator() -> String {
     "dp5".into()
 }
 
-/// `[target]`
+/// `[target]`: `position` (fixed, or the start of `velocity`) or `waypoints`.
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct TargetCfg {
-    /// Goal position.
-    pub position: [f64; 2],
+    /// Goal position (with `velocity`: its position at t = 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub position: Option<[f64; 2]>,
+    /// Constant velocity from `position`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub velocity: Option<[f64; 2]>,
+    /// `[t, x, y]` points of a piecewise-linear path (instead of `position`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub waypoints: Option<Vec<[f64; 3]>>,
     /// Centroid distance that counts as reached.
     #[serde(default = "default_tolerance")]
     pub tolerance: f64,
@@ -89,24 +102,39 @@ pub struct FieldCfg {
     pub terms: Vec<TermCfg>,
 }
 
-/// A disc obstacle.
-#[derive(Debug, Clone, Copy, Deserialize, Serialize)]
+/// A disc obstacle: `center` (fixed, or the start of `velocity`) or `waypoints`.
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct DiscCfg {
-    /// Centre.
-    pub center: [f64; 2],
+    /// Centre (with `velocity`: at t = 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub center: Option<[f64; 2]>,
     /// Radius.
     pub radius: f64,
+    /// Constant velocity of the centre.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub velocity: Option<[f64; 2]>,
+    /// `[t, x, y]` path of the centre (instead of `center`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub waypoints: Option<Vec<[f64; 3]>>,
 }
 
-/// An axis-aligned rectangle obstacle.
-#[derive(Debug, Clone, Copy, Deserialize, Serialize)]
+/// An axis-aligned rectangle obstacle: `center` (fixed, or the start of `velocity`) or
+/// `waypoints`.
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RectCfg {
-    /// Centre.
-    pub center: [f64; 2],
+    /// Centre (with `velocity`: at t = 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub center: Option<[f64; 2]>,
     /// Width (x) and height (y).
     pub size: [f64; 2],
+    /// Constant velocity of the centre.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub velocity: Option<[f64; 2]>,
+    /// `[t, x, y]` path of the centre (instead of `center`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub waypoints: Option<Vec<[f64; 3]>>,
 }
 
 /// One `[[field.terms]]` entry, by `kind`.
@@ -156,6 +184,17 @@ pub enum TermCfg {
         /// A rectangle obstacle.
         rect: Option<RectCfg>,
     },
+    /// (3.5) Ge and Cui's attraction with the relative velocity, for a moving target.
+    Velocity {
+        /// α_p
+        alpha_p: f64,
+        /// m
+        m: f64,
+        /// α_v
+        alpha_v: f64,
+        /// n
+        n: f64,
+    },
     /// (4.17) Rimon–Koditschek navigation function of a sphere world.
     Navigation {
         /// κ
@@ -192,12 +231,21 @@ pub struct RobotDefaults {
     pub mass: Option<f64>,
     /// Damping k.
     pub damping: Option<f64>,
-    /// point_dynamic, point_kinematic, unicycle.
+    /// point_dynamic, point_kinematic, unicycle, offset_unicycle.
     pub model: Option<String>,
     /// Unicycle forward gain.
     pub k_p: Option<f64>,
     /// Unicycle heading gain.
     pub k_phi: Option<f64>,
+    /// Offset unicycle: distance L of the controlled point ahead of the axle.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub offset: Option<f64>,
+    /// Offset unicycle: largest forward speed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_speed: Option<f64>,
+    /// Offset unicycle: largest turn rate.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_turn_rate: Option<f64>,
 }
 
 /// `[[robots]]`
@@ -224,6 +272,15 @@ pub struct RobotCfg {
     pub k_p: Option<f64>,
     /// Unicycle heading gain.
     pub k_phi: Option<f64>,
+    /// Offset unicycle: distance L of the controlled point ahead of the axle (else `[defaults]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub offset: Option<f64>,
+    /// Offset unicycle: largest forward speed (else `[defaults]`, else unlimited).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_speed: Option<f64>,
+    /// Offset unicycle: largest turn rate (else `[defaults]`, else unlimited).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_turn_rate: Option<f64>,
 }
 
 /// `[formation]`
@@ -385,14 +442,115 @@ pub struct LimitsCfg {
     /// A state magnitude beyond this is divergence.
     #[serde(default = "default_divergence")]
     pub divergence: f64,
+    /// Most steps a run may take (t_final / dt): a typo such as `dt = 1e-30` is refused
+    /// before it writes gigabytes. Default 10⁷.
+    #[serde(default = "default_max_steps")]
+    pub max_steps: u64,
 }
 
 impl Default for LimitsCfg {
     fn default() -> Self {
-        Self { divergence: default_divergence() }
+        Self { divergence: default_divergence(), max_steps: default_max_steps() }
     }
+}
+
+/// Default of `[limits] max_steps`.
+pub const DEFAULT_MAX_STEPS: u64 = 10_000_000;
+
+fn default_max_steps() -> u64 {
+    DEFAULT_MAX_STEPS
 }
 
 fn default_divergence() -> f64 {
     1e6
+}
+
+/// `[control]`: when each robot's controller (and the coordinator) runs, under
+/// `--clock sampled` and `--clock realtime` (the lock-step clock ignores it).
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControlCfg {
+    /// Controller period of every robot, s (default `time.dt`).
+    pub period: Option<f64>,
+    /// Phase offset of every robot's instants, s, in [0, period) (default 0).
+    pub phase: Option<f64>,
+    /// The safe action's braking rate b, 1/s: a stale robot applies `−b m v` (default 2).
+    pub brake: Option<f64>,
+    /// The coordinator's period and phase (Methods I and III).
+    pub coordinator: Option<TimingCfg>,
+    /// Per-robot overrides.
+    #[serde(default)]
+    pub robots: Vec<RobotTimingCfg>,
+}
+
+/// `[control.coordinator]`
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimingCfg {
+    /// Period, s (default: the smallest robot period).
+    pub period: Option<f64>,
+    /// Phase offset, s, in [0, period) (default: half the period).
+    pub phase: Option<f64>,
+}
+
+/// `[[control.robots]]`
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotTimingCfg {
+    /// The robot, by name.
+    pub name: String,
+    /// Its period, s.
+    pub period: Option<f64>,
+    /// Its phase offset, s.
+    pub phase: Option<f64>,
+    /// Fault injection: its controller stops at this time, s (it sends nothing more and its
+    /// plant gets no force); the others must come to rest and the run ends failed naming it.
+    pub dies_at: Option<f64>,
+}
+
+/// `[network]`: the default link and what applies to every message.
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct NetworkCfg {
+    /// Fixed delay of every link, s (default 0).
+    pub delay: Option<f64>,
+    /// Random extra delay, s (default 0).
+    pub jitter: Option<f64>,
+    /// uniform | exponential | half_normal (default uniform).
+    pub jitter_distribution: Option<String>,
+    /// Long-run fraction of messages lost, [0, 1) (default 0).
+    pub loss: Option<f64>,
+    /// Mean length of a loss burst in messages (≥ 1): Gilbert–Elliott; absent: Bernoulli.
+    pub burst: Option<f64>,
+    /// Data older than this is stale, s (default max(0.25 s, 10 × the longest period)).
+    pub max_age: Option<f64>,
+    /// none | velocity: whether received states are extrapolated over their age (default none).
+    pub extrapolate: Option<String>,
+    /// Seed of every random draw (default 1).
+    pub seed: Option<u64>,
+    /// Per-link overrides.
+    #[serde(default)]
+    pub links: Vec<LinkCfg>,
+}
+
+/// `[[network.links]]`: one directed link; absent fields take `[network]`'s values.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct LinkCfg {
+    /// Sender: a robot name or "coordinator".
+    pub from: String,
+    /// Receiver: a robot name or "coordinator".
+    pub to: String,
+    /// Fixed delay, s.
+    pub delay: Option<f64>,
+    /// Random extra delay, s.
+    pub jitter: Option<f64>,
+    /// uniform | exponential | half_normal.
+    pub jitter_distribution: Option<String>,
+    /// Long-run fraction lost.
+    pub loss: Option<f64>,
+    /// Mean loss-burst length in messages.
+    pub burst: Option<f64>,
+    /// Windows `[start, end]` (s, sender's time) in which every message is lost.
+    pub outages: Option<Vec<[f64; 2]>>,
 }

@@ -12,3 +12,4 @@ pub mod replay;
 pub mod report;
 pub mod rigidity_cmd;
 pub mod run;
+pub mod study;

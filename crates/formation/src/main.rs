@@ -9,7 +9,7 @@ use formation_core::integrate::Integrator;
 use formation_core::method::MethodKind;
 use formation_ipc::Iceoryx2;
 use formation_runtime::{agent, coordinator, launch, logging, RunId, RunSecret, RunSpec, Termination};
-use formation_runtime::{EXIT_ERROR, EXIT_NUMERICAL, EXIT_REFUSED};
+use formation_runtime::{EXIT_ERROR, EXIT_NUMERICAL, EXIT_OK, EXIT_REFUSED};
 use formation_scenario::{Form, Overrides, Scenario, ScenarioError};
 use formation_zenoh::Zenoh;
 
@@ -25,9 +25,10 @@ use formation_zenoh::Zenoh;
 /// does Method I's λ solve and Method III's projection, and the result equals the
 /// single-process `run` bit for bit.
 ///
-/// Exit status: 0 success, 1 error (I/O, bad options), 2 invalid scenario or refused handshake,
-/// 3 the run stopped on a numerical failure (its outputs up to the failure are written),
-/// 4 a process of a multi-process run died or broke the protocol, 130 interrupted.
+/// Exit status: 0 success, 1 error (I/O, bad options), 2 invalid scenario, refused handshake, or
+/// a host that cannot carry the run (file descriptors, /dev/shm), 3 the run stopped on a
+/// numerical failure (its outputs up to the failure are written), 4 a process of a
+/// multi-process run died, stalled or broke the protocol, 130 interrupted.
 #[derive(Parser, Debug)]
 #[command(name = "formation", version, about, long_about, after_help = EXAMPLES)]
 struct Cli {
@@ -42,6 +43,8 @@ const EXAMPLES: &str = "Examples:
       --tls-ca ca.pem --tls-cert team.pem --tls-key team.key  # across hosts (see README)
   formation run configs/ch7-case1.toml
   formation run configs/ch7-case2.toml --method projection --out /tmp/c2
+  formation run configs/ch7-case2.toml --clock sampled       # every robot on its own clock
+  formation study comm configs/ch7-case2.toml --out /tmp/s   # delay and loss per method
   formation run configs/ch7-case1.toml --method penalty --integrator rk4 --dt 0.0005
   formation plot runs/<run folder>                           # draw a run
   formation view runs/<run folder>                           # the replay page (HTML)
@@ -49,6 +52,27 @@ const EXAMPLES: &str = "Examples:
   formation summary runs/<run folder>                        # the summary again
   formation validate configs/*.toml
   formation rigidity configs/strip10.toml                    # is the formation rigid?";
+
+/// `--clock`.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum ClockArg {
+    /// Every process at every integration stage.
+    Lockstep,
+    /// Every robot on its own virtual clock (one process).
+    Sampled,
+    /// Every robot on its own real clock (one process each).
+    Realtime,
+}
+
+impl From<ClockArg> for formation_runtime::realtime::ClockMode {
+    fn from(c: ClockArg) -> Self {
+        match c {
+            ClockArg::Lockstep => Self::Lockstep,
+            ClockArg::Sampled => Self::Sampled,
+            ClockArg::Realtime => Self::Realtime,
+        }
+    }
+}
 
 #[derive(Subcommand, Debug)]
 enum Command {
@@ -82,6 +106,14 @@ enum Command {
         /// thesis's centralized matrix form; they agree to round-off.
         #[arg(long, value_enum, default_value = "split")]
         form: FormArg,
+        /// lockstep: every robot at every integration stage (the thesis's model); sampled: every
+        /// robot's controller on its own virtual clock (`[control]`), messages through the
+        /// network model (`[network]`), deterministic (same seed, same bytes).
+        #[arg(long, value_enum, default_value = "lockstep")]
+        clock: ClockArg,
+        /// Seed of the network model (default `[network].seed`, else 1).
+        #[arg(long)]
+        seed: Option<u64>,
     },
     /// Run a scenario with every robot as its own process (coordinator + one agent per robot).
     ///
@@ -291,6 +323,11 @@ enum Command {
     /// --html FILE writes the interactive designer instead (drag obstacles and the target,
     /// move the κ slider, export the world as a scenario). Exit 2 without a navigation term.
     Field(formation::field_cmd::FieldArgs),
+    /// Studies beyond the thesis. `study comm SCENARIO`: sweep controller period, network delay
+    /// and loss under each method with every robot on its own sampled clock; writes
+    /// <out>/comm.csv, margins.csv (each method's delay margin: the largest delay at which it
+    /// completes within 3 × its zero-delay formation error) and error/target figures.
+    Study(formation::study::StudyArgs),
     /// Scan κ and report the smallest one whose only minimum is the target.
     ///
     /// For κ = --from, --from + --step, …, --to: the critical points of φ (4.17), found as by
@@ -366,7 +403,7 @@ struct RuntimeArgs {
     /// Seconds a process waits for a peer's awaited message before it declares the peer stuck
     /// (a dead peer is noticed within tens of milliseconds whatever this is). Default 10: long
     /// enough for a loaded machine to deschedule a process for seconds; at most one day.
-    #[arg(long, default_value = "10", value_parser = parse_timeout)]
+    #[arg(long, default_value = "10", value_parser = parse_timeout, allow_hyphen_values = true)]
     timeout: std::time::Duration,
     #[command(flatten)]
     zenoh: ZenohArgs,
@@ -605,8 +642,19 @@ impl From<IntegratorArg> for Integrator {
     }
 }
 
+/// The log filter of a role when `RUST_LOG` is unset: the transports' own libraries only say
+/// what went wrong.
+const LOG_FILTER: &str = "info,iceoryx2=error,zenoh=warn";
+
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    // A usage error is an error in the options (1), like a bad --dt; help and version are 0.
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            let _ = e.print();
+            return ExitCode::from(if e.use_stderr() { EXIT_ERROR } else { EXIT_OK });
+        }
+    };
     match &cli.command {
         Command::Agent { scenario, run, robot, method, log_dir, log_stderr, time, rt, secret } => {
             let log = (!log_stderr).then(|| format!("agent-{robot}.log"));
@@ -640,7 +688,7 @@ fn main() -> ExitCode {
         .with_writer(std::io::stderr)
         .init();
     match cli.command {
-        Command::Run { scenario, method, time, out, quiet, form, mcap } => {
+        Command::Run { scenario, method, time, out, quiet, form, mcap, clock, seed } => {
             let opts = RunOptions {
                 scenario,
                 method: method.map(Into::into),
@@ -648,6 +696,8 @@ fn main() -> ExitCode {
                 out,
                 quiet,
                 form: form.into(),
+                clock: clock.into(),
+                seed,
             };
             match execute(&opts) {
                 Ok(r) => {
@@ -662,6 +712,10 @@ fn main() -> ExitCode {
                     if let Some(e) = &r.outcome.error {
                         eprintln!("error: the run stopped at {e}");
                         return ExitCode::from(EXIT_NUMERICAL);
+                    }
+                    if let Some(f) = &r.summary.error {
+                        eprintln!("error: {}", f.message);
+                        return ExitCode::from(formation_runtime::EXIT_PEER);
                     }
                     ExitCode::SUCCESS
                 }
@@ -730,7 +784,7 @@ fn main() -> ExitCode {
                         if !quiet {
                             let processes = s.runtime.as_ref().map_or(0, |r| r.processes);
                             println!(
-                                "run {} ({processes} processes): {:?} · {} steps in {:.3} s · formation error max {:.3e} · centroid {:.4} from the target",
+                                "run {} ({processes} processes): {} · {} steps in {:.3} s · formation error max {:.3e} · centroid {:.4} from the target",
                                 l.run,
                                 s.status,
                                 s.steps,
@@ -883,6 +937,10 @@ fn main() -> ExitCode {
                 Err(e) => report(e),
             }
         }
+        Command::Study(args) => match formation::study::study(&args) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => report(e),
+        },
         Command::Field(args) => match formation::field_cmd::field(&args) {
             Ok(()) => ExitCode::SUCCESS,
             Err(e) => report(e),
@@ -917,7 +975,15 @@ fn report(e: anyhow::Error) -> ExitCode {
         return ExitCode::from(if se.is_options_only() { EXIT_ERROR } else { EXIT_REFUSED });
     }
     eprintln!("error: {e:#}");
-    ExitCode::from(EXIT_ERROR)
+    // The machine cannot carry the run (file descriptors, shared memory, step count): refused
+    // before anything started, like an invalid scenario.
+    let refused = e.chain().any(|c| {
+        matches!(
+            c.downcast_ref::<formation_runtime::transport::TransportError>(),
+            Some(formation_runtime::transport::TransportError::Resources(_))
+        )
+    });
+    ExitCode::from(if refused { EXIT_REFUSED } else { EXIT_ERROR })
 }
 
 /// Runs an agent or coordinator of run `run`: its log goes to `<dir>/<log>` (dir: the given
@@ -941,8 +1007,8 @@ fn role(
     };
     let r = formation_runtime::output::create_run_dir(&dir)
         .and_then(|()| match log {
-            Some(log) => logging::to_file(&dir.join(log)),
-            None => logging::to_stderr(),
+            Some(log) => logging::to_file(&dir.join(log), LOG_FILTER),
+            None => logging::to_stderr(LOG_FILTER),
         })
         .and_then(|()| f(&run, &dir, termination));
     match r {

@@ -26,6 +26,17 @@ pub enum RunStatus {
     Terminated,
 }
 
+impl std::fmt::Display for RunStatus {
+    /// The word summary.json uses.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            RunStatus::Completed => "completed",
+            RunStatus::Failed => "failed",
+            RunStatus::Terminated => "terminated",
+        })
+    }
+}
+
 /// How the method was evaluated.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -36,6 +47,10 @@ pub enum RunForm {
     Centralized,
     /// One process per robot and a coordinator (`formation launch`).
     MultiProcess,
+    /// One process, every robot on its own virtual clock (`formation run --clock sampled`).
+    Sampled,
+    /// One process per robot on its own real clock (`formation launch --clock realtime`).
+    Realtime,
 }
 
 /// Why a run did not complete.
@@ -231,6 +246,9 @@ pub struct Summary {
     /// The multi-process runtime's counts.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub runtime: Option<RuntimeSummary>,
+    /// The sampled and real-time clocks' loops and links.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub comm: Option<super::CommSummary>,
 }
 
 impl Summary {
@@ -293,6 +311,7 @@ impl Summary {
             },
             choice: None,
             runtime: None,
+            comm: None,
         };
         s.settle();
         s
@@ -352,6 +371,8 @@ impl Summary {
             RunForm::Split => "split form",
             RunForm::Centralized => "centralized form",
             RunForm::MultiProcess => "multi-process",
+            RunForm::Sampled => "sampled clocks",
+            RunForm::Realtime => "real-time, multi-process",
         };
         out.push_str(&format!(
             "{} · {} ({form}) · {} · dt {} s · {} steps in {:.3} s\n",
@@ -395,15 +416,68 @@ impl Summary {
             "target",
             format!("centroid {:.4} from it at t = {:.3} s: {reached}", m.centroid_distance_final, m.t_final),
         );
+        if self.target_moves() {
+            line(
+                &mut out,
+                "tracking error",
+                format!(
+                    "max {:.4} (t = {:.3} s), final {:.4} (centroid to the moving target)",
+                    m.tracking_error_max, m.tracking_error_max_t, m.centroid_distance_final
+                ),
+            );
+        }
+        if let Some(text) = saturation_text(m) {
+            line(&mut out, "wheel limits", text);
+        }
         if let Some(c) = m.clearance_min {
             line(&mut out, "clearance", format!("min {c:.4}"));
         }
         if let Some(rc) = m.rcond_min {
             line(&mut out, "conditioning", format!("min rcond {rc:.3e}"));
         }
+        if let Some(c) = &self.comm {
+            let lost: u64 = c.links.iter().map(|l| l.lost + l.overwritten).sum();
+            let received: u64 = c.links.iter().map(|l| l.received).sum();
+            let stale: f64 = c.robots.iter().map(|r| r.stale_s).sum();
+            let age = c.links.iter().map(|l| l.age_s.p99).fold(0.0, f64::max);
+            line(
+                &mut out,
+                "communication",
+                format!(
+                    "{} deadline misses in {} instants · {lost} of {received} messages lost · data age p99 ≤ {age:.4} s · {stale:.3} robot-s stale · {} events",
+                    c.misses(),
+                    c.ticks(),
+                    c.events_total
+                ),
+            );
+        }
         line(&mut out, "outputs", format!("{}/ (trajectory.csv, summary.json)", out_dir.display()));
         out
     }
+}
+
+impl Summary {
+    /// Whether the scenario's target moves (a `velocity` or `waypoints` in `[target]`).
+    pub fn target_moves(&self) -> bool {
+        self.parameters
+            .scenario
+            .as_ref()
+            .is_some_and(|f| f.target.velocity.is_some() || f.target.waypoints.is_some())
+    }
+}
+
+/// What wheel limits did in a run, in words (`None` without limits): how often and from when
+/// they clipped, the largest velocity shortfall and the formation error from the first clip on.
+pub fn saturation_text(m: &Metrics) -> Option<String> {
+    let sat = m.saturation.as_ref()?;
+    Some(match (sat.first_t, sat.formation_error_max) {
+        (Some(t), Some(e)) => format!(
+            "clipped at {} of {} samples from t = {t:.3} s; velocity shortfall max {:.3} m/s; formation error \
+             from the first clip on max {e:.3e}",
+            sat.samples, m.samples, sat.shortfall_max
+        ),
+        _ => "never clipped: the offset points moved exactly as point masses".to_string(),
+    })
 }
 
 fn coordinate_names(list: &[usize], names: &[String]) -> Vec<String> {

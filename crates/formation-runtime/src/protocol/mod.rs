@@ -20,18 +20,6 @@ pub mod control;
 pub mod coordinator_to_agent;
 pub mod wire;
 
-/// Logs a frame that no member of the run vouches for ([`wire::WireError::verified`] is false)
-/// before the receiver drops it, naming the sender the frame claims.
-pub(crate) fn log_ignored(channel: &str, frame: &[u8], e: &wire::WireError) {
-    let claimed = match wire::claimed_sender(frame) {
-        Some(crate::ids::COORDINATOR_ID) => "the coordinator".to_string(),
-        Some(crate::ids::TOOL_ID) => "a tool".to_string(),
-        Some(k) => format!("robot {k}"),
-        None => "nobody (too short to say)".to_string(),
-    };
-    tracing::warn!(channel, "ignored a frame on {channel} claiming to come from {claimed}: {e}");
-}
-
 /// Version of the protocol; the handshake refuses agents with another one. 3: framed wire
 /// format with MACs and sequence numbers, membership by instance, flow-controlled records.
 pub const PROTOCOL_VERSION: u32 = 3;
@@ -97,4 +85,25 @@ pub fn check_stage(got: StageKey, want: StageKey, check_time: bool) -> Result<()
 /// The global index of a stage: `step · stages + stage`.
 pub fn stage_index(step: u64, stage: u32, stages: usize) -> u64 {
     step * stages as u64 + u64::from(stage)
+}
+
+/// Counts a frame that no member of the run vouches for ([`wire::WireError::verified`] is
+/// false: MAC, run tag or layout) and logs it with the channel and the sender it claims: the
+/// first ten, then at every power of two, so a flood of forged frames cannot fill the log. Such
+/// a frame cannot be told apart from an intruder's, so it is never blamed on the channel's owner.
+pub(crate) fn note_ignored(count: &mut u64, channel: &str, frame: &[u8], e: &wire::WireError) {
+    *count += 1;
+    if *count <= 10 || count.is_power_of_two() {
+        let claimed = match wire::claimed_sender(frame) {
+            Some(crate::ids::COORDINATOR_ID) => "the coordinator".to_string(),
+            Some(crate::ids::TOOL_ID) => "a tool".to_string(),
+            Some(k) => format!("robot {k}"),
+            None => "nobody (too short to say)".to_string(),
+        };
+        tracing::warn!(
+            ignored = *count,
+            channel,
+            "ignored a frame on {channel} claiming to come from {claimed}: {e}"
+        );
+    }
 }
