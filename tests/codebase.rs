@@ -58,8 +58,17 @@ fn exit_statuses_are_one_set_of_constants() {
 
 #[test]
 fn the_agent_and_the_coordinator_never_sleep() {
-    for f in ["agent.rs", "coordinator.rs"] {
-        let p = repo().join("crates/formation-runtime/src").join(f);
+    // Lock-step waits go through the transport's wait; the real-time loops sleep only until an
+    // absolute deadline (`realtime::clock::sleep_until`, which this needle does not match).
+    let mut files = Vec::new();
+    for d in ["agent", "coordinator"] {
+        files.extend(rust_files(&repo().join("crates/formation-runtime/src").join(d)));
+    }
+    assert!(
+        files.len() >= 4,
+        "agent/ and coordinator/ hold their lock-step and real-time modules: {files:#?}"
+    );
+    for p in files {
         let text = read(&p);
         let sleeps = code_lines_with(&text, "sleep(");
         assert!(

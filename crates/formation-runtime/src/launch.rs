@@ -47,6 +47,8 @@ pub struct LaunchOptions {
     pub quiet: bool,
     /// The `formation` executable to start (default: this one).
     pub exe: Option<PathBuf>,
+    /// Lock-step (default) or real time.
+    pub clock: crate::realtime::ClockMode,
 }
 
 /// What a launch produced.
@@ -163,6 +165,14 @@ pub fn launch<T: Transport>(
     let out = opts.out.clone().unwrap_or_else(|| PathBuf::from("runs").join(run.as_str()));
     crate::output::prepare_run_dir(&out, &sc)?;
     let secret = RunSecret::generate()?;
+    let realtime = opts.clock == crate::realtime::ClockMode::Realtime;
+    // A real-time run can be steered from outside (`formation steer`): the secret stays in the
+    // private run folder, readable by its owner only, while the run lasts.
+    let secret_file = out.join(format!("{run}.secret"));
+    if realtime {
+        let _ = std::fs::remove_file(&secret_file);
+        secret.write_file(&secret_file).with_context(|| format!("cannot write {}", secret_file.display()))?;
+    }
     let exe = match &opts.exe {
         Some(e) => e.clone(),
         None => std::env::current_exe().context("cannot find the formation executable")?,
@@ -181,6 +191,9 @@ pub fn launch<T: Transport>(
         kind.name().into(),
         "--secret-stdin".into(),
     ];
+    if realtime {
+        common.extend(["--clock".into(), "realtime".into()]);
+    }
     if let Some(dt) = opts.overrides.dt {
         common.extend(["--dt".into(), format!("{dt:e}")]);
     }
@@ -224,6 +237,9 @@ pub fn launch<T: Transport>(
             let _ = p.child.wait();
         }
         let _ = transport.cleanup(&run);
+        if realtime {
+            let _ = std::fs::remove_file(&secret_file);
+        }
         return Err(e);
     }
     if !opts.quiet {
@@ -267,7 +283,17 @@ pub fn launch<T: Transport>(
         // enough. Then SIGCONT and SIGTERM (a stopped process handles SIGTERM only once
         // continued), then SIGKILL 2 s later.
         let someone_ended = procs.iter().any(|p| p.status.is_some());
-        let follow = if procs[0].status.is_some() { Duration::from_secs(1) } else { Duration::from_secs(3) };
+        // In real time a dead robot is the run's business: the coordinator takes it for dead
+        // after 2 × max_age, lets the others come to rest (at most 10 / b) and collects their
+        // reports; the others get that long to follow.
+        let agent_follow = if realtime {
+            Duration::from_secs_f64(
+                sc.comm.dead_after() + crate::realtime::sampled::rest_bound(&sc.comm) + 5.0,
+            )
+        } else {
+            Duration::from_secs(3)
+        };
+        let follow = if procs[0].status.is_some() { Duration::from_secs(1) } else { agent_follow };
         match grace {
             None if someone_ended => grace = Some((Clock::now(), false)),
             Some((since, false)) if since.elapsed() > follow => {
@@ -284,6 +310,9 @@ pub fn launch<T: Transport>(
     }
     // Everyone is reaped; remove what the transport keeps of the run.
     let _ = transport.cleanup(&run);
+    if realtime {
+        let _ = std::fs::remove_file(&secret_file);
+    }
     let coordinator = procs[0].status;
     let culprit = first_failed.filter(|&i| i > 0).and_then(|i| Some((i - 1, procs[i].status?)));
     let ended = Ended { coordinator, culprit, interrupted };

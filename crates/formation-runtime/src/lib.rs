@@ -82,6 +82,8 @@ pub struct RunSpec {
     pub secret: RunSecret,
     /// SIGINT / SIGTERM.
     pub termination: Termination,
+    /// Lock-step (every stage a rendezvous) or real time (every robot on CLOCK_MONOTONIC).
+    pub clock: realtime::ClockMode,
 }
 
 /// The constraint neighbours of every robot, sorted, without duplicates.

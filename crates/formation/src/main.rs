@@ -36,6 +36,8 @@ struct Cli {
 
 const EXAMPLES: &str = "Examples:
   formation launch configs/ch7-case2.toml                    # one process per robot
+  formation launch configs/ch7-case2.toml --clock realtime   # ... each on its own real clock
+  formation steer runs/<run folder> --target 1,3             # move a real-time run's target
   formation run configs/ch7-case1.toml
   formation run configs/ch7-case2.toml --method projection --out /tmp/c2
   formation run configs/ch7-case2.toml --clock sampled       # every robot on its own clock
@@ -182,6 +184,25 @@ enum Command {
         rt: RuntimeArgs,
         #[command(flatten)]
         secret: SecretArgs,
+    },
+    /// Move the target of a running real-time run (`launch --clock realtime`).
+    ///
+    /// Sends an authenticated request (sealed with the run's secret, which a real-time launch
+    /// keeps in RUN/<run id>.secret, readable by its owner only, while the run lasts) through the
+    /// run folder's mailbox; the coordinator checks it, tells every robot from when the new
+    /// target holds, and the team follows. The trajectory's target.x, target.y and
+    /// tracking_error columns show the change. Run it as the user who launched the run, on the
+    /// coordinator's host. Exit 0 once the run took the request, 1 otherwise.
+    ///
+    /// Examples:
+    ///   formation launch configs/ch7-case2.toml --clock realtime --out /tmp/rt &
+    ///   formation steer /tmp/rt --target 1,3
+    Steer {
+        /// The run folder of the running real-time run (its --out, or runs/<run id>/).
+        run_dir: PathBuf,
+        /// The new target, x,y.
+        #[arg(long, value_parser = parse_point, allow_hyphen_values = true)]
+        target: [f64; 2],
     },
     /// Remove the shared-memory files iceoryx2 keeps of finished or crashed runs.
     ///
@@ -366,9 +387,48 @@ enum TransportArg {
     Iceoryx2,
 }
 
+/// The clocks of a multi-process run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum LaunchClock {
+    /// Every process meets at every integration stage: bit-identical to `formation run`.
+    Lockstep,
+    /// Every robot's controller on CLOCK_MONOTONIC at its own period ([control]), never
+    /// waiting for a peer; the network model ([network]) applied where messages arrive.
+    Realtime,
+}
+
+impl From<LaunchClock> for formation_runtime::realtime::ClockMode {
+    fn from(c: LaunchClock) -> Self {
+        match c {
+            LaunchClock::Lockstep => Self::Lockstep,
+            LaunchClock::Realtime => Self::Realtime,
+        }
+    }
+}
+
+/// `--target x,y`.
+fn parse_point(s: &str) -> Result<[f64; 2], String> {
+    let bad = || format!("{s:?}: give the target as x,y (two numbers, e.g. 1.5,-2)");
+    let (x, y) = s.split_once(',').ok_or_else(bad)?;
+    let (x, y): (f64, f64) = (x.trim().parse().map_err(|_| bad())?, y.trim().parse().map_err(|_| bad())?);
+    if !(x.is_finite() && y.is_finite()) {
+        return Err(bad());
+    }
+    Ok([x, y])
+}
+
 /// Options of every process of a multi-process run.
 #[derive(clap::Args, Debug, Clone)]
 struct RuntimeArgs {
+    /// lockstep: every process at every integration stage, the same bytes as `formation run`.
+    /// realtime: every robot on the host's monotonic clock at its own controller period
+    /// ([control] period, per-robot override and phase), integrating its own plant, computing
+    /// its command from the newest data it holds (stale data older than [network] max_age:
+    /// brake), never waiting for a peer; the coordinator resamples the states on the output
+    /// grid and adds deadline misses, loop jitter, data age and losses to summary.json
+    /// (`comm`). A real-time run can be steered: `formation steer RUN --target x,y`.
+    #[arg(long, value_enum, default_value = "lockstep")]
+    clock: LaunchClock,
     /// How the processes of the run reach each other.
     #[arg(long, value_enum, default_value = "iceoryx2")]
     transport: TransportArg,
@@ -436,6 +496,7 @@ impl RuntimeArgs {
             timeout: self.timeout,
             secret,
             termination,
+            clock: self.clock.into(),
         }
     }
 }
@@ -604,6 +665,7 @@ fn main() -> ExitCode {
                 timeout: rt.timeout,
                 quiet,
                 exe: None,
+                clock: rt.clock.into(),
             };
             let launched = match rt.transport {
                 TransportArg::Iceoryx2 => launch::launch(&Iceoryx2, &opts, &termination),
@@ -622,6 +684,20 @@ fn main() -> ExitCode {
                                 s.wall_time_s,
                                 s.metrics.formation_error_max,
                                 s.metrics.centroid_distance_final,
+                            );
+                        }
+                        if let (Some(c), false) = (&s.comm, quiet) {
+                            let worst = c
+                                .robots
+                                .iter()
+                                .chain(c.coordinator.as_ref())
+                                .map(|r| r.jitter_s.p99)
+                                .fold(0.0, f64::max);
+                            println!(
+                                "real time: {} of {} control instants missed · loop jitter p99 up to {:.3} ms",
+                                c.misses(),
+                                c.ticks(),
+                                worst * 1e3
                             );
                         }
                         // A failure is always said, --quiet or not.
@@ -680,6 +756,19 @@ fn main() -> ExitCode {
                 ExitCode::SUCCESS
             }
         },
+        Command::Steer { run_dir, target } => {
+            match formation_runtime::realtime::steer::send(
+                &run_dir,
+                target,
+                std::time::Duration::from_secs(5),
+            ) {
+                Ok(run) => {
+                    println!("run {run}: the target moves to ({}, {})", target[0], target[1]);
+                    ExitCode::SUCCESS
+                }
+                Err(e) => report(e.into()),
+            }
+        }
         Command::Plot { run_dir, scenario } => {
             match formation::figures::plot_run(&run_dir, scenario.as_deref()) {
                 Ok(files) => {

@@ -33,7 +33,7 @@ pub struct RobotComm {
     pub stale_s: f64,
     /// Times it entered the safe action.
     pub stale_episodes: u32,
-    /// Trajectory records it did not send because the coordinator was behind (real time).
+    /// Real time: its trajectory records the transport lost on the way to the coordinator.
     pub records_skipped: u64,
 }
 

@@ -133,6 +133,17 @@ impl TrajectoryWriter {
         Self::open(dir, names, p.has_headings(), target)
     }
 
+    /// Creates `dir/trajectory.csv` for a real-time run of `p`: the target columns always, since
+    /// `formation steer` may move the target of a running run ([`TrajectoryWriter::set_target`]).
+    pub fn steerable(dir: &Path, names: &[String], p: &Problem) -> Result<Self> {
+        Self::open(dir, names, p.has_headings(), Some(p.target.clone()))
+    }
+
+    /// From the next row on, the target columns follow `target` (a steered target).
+    pub fn set_target(&mut self, target: Motion) {
+        self.target = Some(target);
+    }
+
     /// Creates `dir/trajectory.csv` with its header, without target columns.
     pub fn create(dir: &Path, names: &[String], headings: bool) -> Result<Self> {
         Self::open(dir, names, headings, None)

@@ -96,4 +96,21 @@ pub enum Status {
     Done(AgentReport),
     /// A tool's request (sender [`crate::ids::TOOL_ID`]).
     Request(crate::protocol::control::Request),
+    /// Real time: the agent ran its last instant; what its loop and its links measured.
+    Measured(LoopReport),
+}
+
+/// What a real-time agent measured (its part of summary.json's `comm` section).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LoopReport {
+    /// Its exchanges.
+    pub report: AgentReport,
+    /// Its control loop.
+    pub robot: crate::output::RobotComm,
+    /// Its incoming links.
+    pub links: Vec<crate::output::LinkComm>,
+    /// Its first events (as many as fit in a frame).
+    pub events: Vec<crate::output::CommEvent>,
+    /// How many events it had.
+    pub events_total: usize,
 }

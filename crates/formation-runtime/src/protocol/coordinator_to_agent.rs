@@ -18,6 +18,23 @@ pub struct DownMsg {
     pub b: [f64; 2],
 }
 
+/// The coordinator's command to one robot in a real-time run (Methods I and III): the constraint
+/// force `g` to hold, computed at the coordinator's instant `t` from robot states the oldest of
+/// which was sampled at `t_data` (its age decides staleness), both on the run's clock.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ForceFrame {
+    /// The coordinator's control tick.
+    pub tick: u64,
+    /// The robot it is for (must be the channel's robot).
+    pub robot: u32,
+    /// When it was computed, s (run time).
+    pub t: f64,
+    /// Sampling time of the oldest robot state it was computed from, s.
+    pub t_data: f64,
+    /// The constraint force.
+    pub g: [f64; 2],
+}
+
 /// An agent admitted to the run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Admitted {
@@ -60,6 +77,33 @@ pub enum Control {
         ok: bool,
         /// Why the run stops.
         reason: String,
+    },
+    /// Real time: run time `t0` is CLOCK_MONOTONIC `epoch_ns` (sent right after `Start`; every
+    /// process of the run shares the host's monotonic clock).
+    Epoch {
+        /// CLOCK_MONOTONIC at the run's start time, ns.
+        epoch_ns: u64,
+    },
+    /// Real time: robot `robot` sent nothing for 2 × max_age and is taken for dead; every
+    /// robot brakes to rest.
+    Halt {
+        /// The dead robot.
+        robot: u32,
+        /// When it was detected, s.
+        t: f64,
+    },
+    /// Real time: the run ends at `t` (before t_final: a robot died and the others are at
+    /// rest); every agent reports what it measured and waits for `Stop`.
+    End {
+        /// The end, s.
+        t: f64,
+    },
+    /// Real time: the target is at `target` from run time `from_t` on (`formation steer`).
+    Steer {
+        /// The new target position.
+        target: [f64; 2],
+        /// From when, s.
+        from_t: f64,
     },
 }
 

@@ -20,8 +20,10 @@
 //!
 //! Bodies: `Up` (72 bytes) step u64, stage u32, reserved u32 (0), t, q₀, q₁, a₀, a₁, b₀, b₁;
 //! `Down` (48) step u64, stage u32, robot u32, a₀, a₁, b₀, b₁; `Record` (72) step u64, len u32
-//! (≤ 6), reserved u32 (0), t, state₀ … state₅; `Status` and `Control` bincode (standard
-//! configuration) of [`Status`] and [`Control`], at most [`MAX_BLOB`] bytes.
+//! (≤ 6), reserved u32 (0), t, state₀ … state₅; `Force` (48, real time: the coordinator's
+//! command to one robot) tick u64, robot u32, reserved u32 (0), t, t_data, g₀, g₁; `Status` and
+//! `Control` bincode (standard configuration) of [`Status`] and [`Control`], at most
+//! [`MAX_BLOB`] bytes.
 //!
 //! [`Codec::open`] checks, in this order, the length against the header, magic, version, kind,
 //! reserved bytes, the run tag, the MAC, and the body's layout; a failure is a [`WireError`]
@@ -30,7 +32,7 @@
 use serde::{de::DeserializeOwned, Serialize};
 
 use crate::protocol::agent_to_coordinator::{RecMsg, Status, UpMsg, RECORD_STATE_MAX};
-use crate::protocol::coordinator_to_agent::{Control, DownMsg};
+use crate::protocol::coordinator_to_agent::{Control, DownMsg, ForceFrame};
 use crate::secret::RunSecret;
 
 /// Version of this layout.
@@ -49,6 +51,8 @@ pub const UP_LEN: usize = 72;
 pub const DOWN_LEN: usize = 48;
 /// Body length of a step record.
 pub const RECORD_LEN: usize = 72;
+/// Body length of a real-time force command.
+pub const FORCE_LEN: usize = 48;
 /// Longest frame of a fixed-size kind (what the stage and record channels must carry).
 pub const MAX_SMALL_FRAME: usize = HEADER_LEN + UP_LEN + MAC_LEN;
 /// Longest frame of any kind.
@@ -68,6 +72,8 @@ pub enum Kind {
     Status = 4,
     /// The coordinator's control blob.
     Control = 5,
+    /// The coordinator's timestamped force command to one robot (real time).
+    Force = 6,
 }
 
 impl Kind {
@@ -78,6 +84,7 @@ impl Kind {
             3 => Kind::Record,
             4 => Kind::Status,
             5 => Kind::Control,
+            6 => Kind::Force,
             _ => return None,
         })
     }
@@ -88,6 +95,7 @@ impl Kind {
             Kind::Up => Some(UP_LEN),
             Kind::Down => Some(DOWN_LEN),
             Kind::Record => Some(RECORD_LEN),
+            Kind::Force => Some(FORCE_LEN),
             Kind::Status | Kind::Control => None,
         }
     }
@@ -285,6 +293,16 @@ impl Codec {
         self.seal(out);
     }
 
+    /// A real-time force-command frame.
+    pub fn force(&self, seq: u64, m: &ForceFrame, out: &mut Vec<u8>) {
+        self.begin(Kind::Force, seq, out);
+        out.extend_from_slice(&m.tick.to_le_bytes());
+        out.extend_from_slice(&m.robot.to_le_bytes());
+        out.extend_from_slice(&0u32.to_le_bytes());
+        Self::put_f64s(out, &[m.t, m.t_data, m.g[0], m.g[1]]);
+        self.seal(out);
+    }
+
     fn blob<T: Serialize>(&self, kind: Kind, seq: u64, v: &T, out: &mut Vec<u8>) -> Result<(), WireError> {
         let body = bincode::serde::encode_to_vec(v, bincode::config::standard())
             .map_err(|e| WireError::Body { kind, reason: e.to_string() })?;
@@ -399,6 +417,16 @@ impl Codec {
         Ok((h, RecMsg { step: le_u64(b, 0), len, t: le_f64(b, 16), state: pairs::<RECORD_STATE_MAX>(b, 24) }))
     }
 
+    /// Decodes a real-time force-command frame.
+    pub fn open_force(&self, frame: &[u8]) -> Result<(Header, ForceFrame), WireError> {
+        let (h, b) = self.open_kind(frame, Kind::Force)?;
+        if le_u32(b, 12) != 0 {
+            return Err(WireError::Body { kind: Kind::Force, reason: "reserved bytes are not zero".into() });
+        }
+        let [t, t_data, g0, g1] = pairs::<4>(b, 16);
+        Ok((h, ForceFrame { tick: le_u64(b, 0), robot: le_u32(b, 8), t, t_data, g: [g0, g1] }))
+    }
+
     fn open_blob<T: DeserializeOwned>(&self, frame: &[u8], kind: Kind) -> Result<(Header, T), WireError> {
         let (h, b) = self.open_kind(frame, kind)?;
         let (v, used): (T, usize) = bincode::serde::decode_from_slice(b, bincode_config())
@@ -486,6 +514,10 @@ mod tests {
         let rec = RecMsg { step: 9, t: 0.009, len: 5, state: [1.0, 2.0, 3.0, 4.0, 0.5, 0.0] };
         c.record(1, &rec, &mut f);
         assert_eq!(c.open_record(&f).unwrap().1, rec);
+        let force = ForceFrame { tick: 3, robot: 2, t: 0.25, t_data: 0.249, g: [-1.5, 2e-9] };
+        c.force(4, &force, &mut f);
+        assert_eq!(c.open_force(&f).unwrap().1, force);
+        assert!(matches!(c.open_down(&f), Err(WireError::Unexpected { got: Kind::Force, want: Kind::Down })));
         let st = Status::Hello(Hello {
             robot: 2,
             name: "C".into(),

@@ -8,9 +8,15 @@
 //! - [`rng`]: one random stream per link, from the run's seed;
 //! - [`stats`]: deadline misses, loop jitter, data age, losses;
 //! - [`sampled`]: the deterministic single-process driver (`formation run --clock sampled`);
+//! - [`robot`]: one robot's plant, controller and injected fault at one of its instants (what
+//!   the sampled driver and the real-time agent both call);
 //! - [`clock`]: CLOCK_MONOTONIC and absolute-deadline sleeps with deadline-miss accounting, for
-//!   the real processes. The real-time agent and coordinator that would drive the model over
-//!   a [`crate::transport::Transport`] (`formation launch --clock realtime`) do not exist yet.
+//!   the real processes: the real-time agent (`crate::agent`, its `realtime` module) and
+//!   coordinator (`crate::coordinator`), generic over a [`crate::transport::Transport`]
+//!   (`formation launch --clock realtime`);
+//! - [`resample`]: the coordinator's record of every robot's timestamped states, resampled on
+//!   the scenario's output grid;
+//! - [`steer`]: `formation steer`, moving the target of a running real-time run.
 //!
 //! The model modules do no I/O and read no clock: the sampled driver and the real processes
 //! call the same code with virtual or real times, which is what makes their statistical
@@ -19,9 +25,12 @@
 pub mod clock;
 pub mod control;
 pub mod network;
+pub mod resample;
 pub mod rng;
+pub mod robot;
 pub mod sampled;
 pub mod stats;
+pub mod steer;
 
 use formation_scenario::comm::{Comm, Endpoint};
 use formation_scenario::Scenario;
@@ -141,7 +150,7 @@ pub fn comm_summary(
     sc: &Scenario,
     comm: &Comm,
     clock: &str,
-    ctrls: &[Controller],
+    ctrls: &[&Controller],
     coord: Option<&CoordinatorModel>,
     (events, events_total): (Vec<CommEvent>, usize),
 ) -> CommSummary {

@@ -133,7 +133,9 @@ impl<M: Copy> Slot<M> {
         while k < self.in_flight.len() {
             let (at, m) = self.in_flight[k];
             if at <= now && m.t < now {
-                self.in_flight.swap_remove(k);
+                // In arrival order, so that several due at once (a real receiver that took a
+                // burst) are not counted late among themselves.
+                self.in_flight.remove(k);
                 match self.latest {
                     Some(l) if l.t >= m.t => self.stats.late += 1,
                     _ => self.latest = Some(m),

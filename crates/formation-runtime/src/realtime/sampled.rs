@@ -19,8 +19,9 @@ use formation_scenario::comm::{Comm, NS};
 use formation_scenario::{Scenario, ScenarioError};
 use tracing::warn;
 
-use super::control::{Controller, CoordinatorModel, Event, ForceMsg, Plant, Start};
+use super::control::{Controller, CoordinatorModel, Event, ForceMsg, Start};
 use super::network::Held;
+use super::robot::{RobotLoop, Tick};
 use super::{comm_summary, Books};
 use crate::output::CommSummary;
 
@@ -77,7 +78,7 @@ impl Dead {
 }
 
 /// The output grid: every step boundary of the scenario's grid, with its time in ns.
-fn output_grid(sc: &Scenario) -> Vec<(f64, u64)> {
+pub fn output_grid(sc: &Scenario) -> Vec<(f64, u64)> {
     let mut grid = sc.sim.grid(sc.problem.formation.kinks());
     let mut v = vec![(sc.sim.t0, (sc.sim.t0 * NS).round() as u64)];
     while let Some((_, end)) = grid.next_step() {
@@ -101,22 +102,11 @@ pub fn simulate(
     let uplinks = sc.build_split(kind)?;
     let mut coord_method = sc.build_split(kind)?;
     let coordinated = coord_method.has_coordinator();
-    let mut plants: Vec<Plant> = (0..n)
-        .map(|r| {
-            Plant::new(
-                p.robots[r].clone(),
-                sc.sim.integrator,
-                &start.x0[start.slices[r].clone()],
-                start.t0,
-                sc.sim.dt,
-            )
-        })
-        .collect();
-    let mut ctrls: Vec<Controller> = (0..n).map(|r| Controller::new(sc, kind, comm, r, &start)).collect();
+    let mut robots: Vec<RobotLoop> = (0..n).map(|r| RobotLoop::new(sc, kind, comm, r, &start)).collect();
     let mut coord = coordinated.then(|| CoordinatorModel::new(sc, kind, comm, &start));
     // Who listens to robot j's uplinks: (robot, slot) pairs.
     let mut listeners: Vec<Vec<(usize, usize)>> = vec![Vec::new(); n];
-    for c in &ctrls {
+    for c in robots.iter().map(|x| &x.ctrl) {
         for (slot, &j) in c.neighbours().iter().enumerate() {
             listeners[j].push((c.robot(), slot));
         }
@@ -132,7 +122,6 @@ pub fn simulate(
     let mut ups: Vec<(usize, Held<Uplink>)> = Vec::with_capacity(n);
     let mut downs: Vec<(usize, Held<ForceMsg>)> = Vec::with_capacity(n);
     let mut rcond = None;
-    let mut died = vec![false; n];
     let mut last_sent = vec![start.t0; n];
     let mut dead: Option<Dead> = None;
     let wall = Clock::now();
@@ -147,7 +136,7 @@ pub fn simulate(
         let t = if t_ns == grid_ns { grid_t } else { t_ns as f64 / NS };
         let fail = |cause| SimError { step: row.max(1), t: last_t, cause };
         let mut failure = None;
-        for (r, plant) in plants.iter_mut().enumerate() {
+        for (r, plant) in robots.iter_mut().map(|x| &mut x.plant).enumerate() {
             plant.advance(t);
             if let Err(c) = check_slice(r, plant.state(), sc.sim.divergence_limit) {
                 failure = Some(fail(c));
@@ -162,30 +151,15 @@ pub fn simulate(
                 continue;
             }
             next[r] += comm.robots[r].period_ns;
-            if !died[r] && comm.dies_at[r].is_some_and(|d| t >= d) {
-                died[r] = true;
-                plants[r].set_force(formation_core::Vec2::zeros());
-                books.push(
-                    t,
-                    &sc.names[r],
-                    "dies (fault injected): sends nothing more, applies no force".into(),
-                );
-                if log {
-                    warn!(t, "{}: dies (fault injected)", sc.names[r]);
-                }
-            }
-            if died[r] {
-                continue;
-            }
-            last_sent[r] = t;
             let before = events.len();
-            match ctrls[r].tick(p, &*uplinks, t, plants[r].state(), &mut events) {
-                Ok(cmd) => {
-                    plants[r].set_force(cmd.force);
-                    if let Some(up) = cmd.up {
+            match robots[r].instant(p, &*uplinks, t, &mut events) {
+                Ok(Tick::Ran(up)) => {
+                    last_sent[r] = t;
+                    if let Some(up) = up {
                         ups.push((r, Held { t, msg: up }));
                     }
                 }
+                Ok(Tick::Died | Tick::Dead) => {}
                 Err(e) => {
                     failure = Some(fail(SimCause::Method(e)));
                     break;
@@ -199,8 +173,8 @@ pub fn simulate(
         if dead.is_none() {
             if let Some(r) = (0..n).find(|&r| t - last_sent[r] > comm.dead_after()) {
                 dead = Some(Dead { robot: r, detected: t, ended: t, at_rest: false });
-                for c in &mut ctrls {
-                    c.halt();
+                for x in &mut robots {
+                    x.ctrl.halt();
                 }
                 let what = format!(
                     "robot {} sent nothing for more than {:.3} s (2 × max_age): taken for dead; every robot brakes to rest",
@@ -232,20 +206,20 @@ pub fn simulate(
         }
         for (j, h) in ups.drain(..) {
             for &(i, slot) in &listeners[j] {
-                ctrls[i].up_slots[slot].receive(h);
+                robots[i].ctrl.up_slots[slot].receive(h);
             }
             if let Some(c) = coord.as_mut() {
                 c.slots[j].receive(h);
             }
         }
         for (r, h) in downs.drain(..) {
-            if let Some(s) = ctrls[r].down_slot.as_mut() {
+            if let Some(s) = robots[r].ctrl.down_slot.as_mut() {
                 s.receive(h);
             }
         }
         if t_ns == grid_ns {
-            for (k, plant) in kin.iter_mut().zip(&plants) {
-                *k = plant.kinematics();
+            for (k, x) in kin.iter_mut().zip(&robots) {
+                *k = x.plant.kinematics();
             }
             let rc = if row == 0 { None } else { rcond };
             match probe.measure(p, Instant::at(t), &kin, rc) {
@@ -259,7 +233,7 @@ pub fn simulate(
             row += 1;
             if let Some(d) = dead.as_mut() {
                 d.ended = t;
-                let still = (0..n).any(|r| !died[r] && kin[r].velocity.norm() >= REST_SPEED);
+                let still = (0..n).any(|r| !robots[r].died() && kin[r].velocity.norm() >= REST_SPEED);
                 if !still || t - d.detected > rest_bound(comm) {
                     d.at_rest = !still;
                     break None;
@@ -271,8 +245,8 @@ pub fn simulate(
         d.ended = last_t;
     }
     let t_end = last_t;
-    for c in &mut ctrls {
-        c.finish(t_end);
+    for x in &mut robots {
+        x.ctrl.finish(t_end);
     }
     if let Some(c) = coord.as_mut() {
         c.finish(t_end);
@@ -282,12 +256,13 @@ pub fn simulate(
             stats.jitter.record(0.0);
         }
     };
-    for c in &mut ctrls {
-        zero(&mut c.stats);
+    for x in &mut robots {
+        zero(&mut x.ctrl.stats);
     }
     if let Some(c) = coord.as_mut() {
         zero(&mut c.stats);
     }
+    let ctrls: Vec<&Controller> = robots.iter().map(|x| &x.ctrl).collect();
     let comm_s = comm_summary(sc, comm, "sampled", &ctrls, coord.as_ref(), books.into_events());
     let outcome = Outcome { metrics: acc.metrics().clone(), steps: row.saturating_sub(1), error };
     Ok(Sampled { outcome, comm: comm_s, wall: wall.elapsed(), dead })

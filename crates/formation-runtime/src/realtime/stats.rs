@@ -125,7 +125,8 @@ pub struct LoopStats {
     pub stale_s: f64,
     /// Times the process entered the safe action.
     pub stale_episodes: u32,
-    /// Trajectory records not sent because the coordinator was behind (real time).
+    /// Real time: this robot's trajectory records lost on the way to the coordinator (a
+    /// receive buffer overwritten: sequence numbers skipped).
     pub records_skipped: u64,
 }
 

@@ -4,6 +4,8 @@
 //! `trajectory.csv` and `summary.json` as `formation run`. It knows nothing of the transport
 //! beyond [`CoordinatorLink`].
 
+mod realtime;
+
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::{Duration, Instant as Clock};
@@ -236,6 +238,12 @@ struct Coordinator<'s, 'b> {
     inbox: Vec<u8>,
     /// Frames that did not open (forged, corrupted, another run's), dropped.
     ignored: u64,
+    /// Real time: the periodic computation of Methods I and III.
+    model: Option<crate::realtime::control::CoordinatorModel>,
+    /// Real time: the coordinator's events (dead robots, stale uplinks).
+    rt_events: Vec<crate::realtime::control::Event>,
+    /// Real time: records of each robot the transport lost (sequence gaps).
+    records_lost: Vec<u64>,
 }
 
 impl<'s, 'b> Coordinator<'s, 'b> {
@@ -268,6 +276,9 @@ impl<'s, 'b> Coordinator<'s, 'b> {
             frame: Vec::with_capacity(crate::protocol::wire::MAX_FRAME),
             inbox: Vec::with_capacity(crate::protocol::wire::MAX_FRAME),
             ignored: 0,
+            model: None,
+            rt_events: Vec::new(),
+            records_lost: vec![0; n],
         }
     }
 
@@ -311,6 +322,9 @@ impl<'s, 'b> Coordinator<'s, 'b> {
             info!(robot = h.robot, name = %h.name, pid = h.pid, instance = format!("{:016x}", h.instance), "agent admitted");
         }
         std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+        if self.spec.clock == crate::realtime::ClockMode::Realtime {
+            return self.run_realtime(link, method, kind, out, &hellos);
+        }
         let mut traj = TrajectoryWriter::for_problem(out, &self.sc.names, &self.sc.problem)?;
         let members: Vec<Admitted> =
             hellos.iter().map(|h| Admitted { robot: h.robot, instance: h.instance }).collect();
@@ -576,7 +590,7 @@ impl<'s, 'b> Coordinator<'s, 'b> {
                     ));
                 }
                 Status::Peer { step, fault, .. } => self.faults.push((r, step, fault)),
-                Status::Hello(_) | Status::Request(_) => {}
+                Status::Hello(_) | Status::Request(_) | Status::Measured(_) => {}
             }
         }
         if let Some((robot, step, message)) = self.failures.first().cloned() {

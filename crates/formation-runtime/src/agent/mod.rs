@@ -3,6 +3,8 @@
 //! and its neighbours' uplinks (Method II) or its downlink (Methods I and III). It knows nothing
 //! of the transport beyond [`AgentLink`].
 
+pub(crate) mod realtime;
+
 use std::time::{Duration, Instant as Clock};
 
 use anyhow::Result;
@@ -223,7 +225,11 @@ impl<'a> Agent<'a> {
                 return EXIT_PEER;
             }
         }
-        let outcome = self.integrate(link, sc).map_err(|e| self.root_cause(link, e));
+        let outcome = match self.spec.clock {
+            crate::realtime::ClockMode::Realtime => self.realtime(link, sc),
+            _ => self.integrate(link, sc),
+        }
+        .map_err(|e| self.root_cause(link, e));
         match outcome {
             Ok(()) => {
                 info!(steps = self.report.steps, wait_s = self.report.wait_s, "all steps done");
@@ -374,7 +380,11 @@ impl<'a> Agent<'a> {
                         }
                     }
                     Control::Stop { ok, reason } => return Err(Stop::Told { ok, reason }),
-                    Control::Ack { .. } => {}
+                    Control::Ack { .. }
+                    | Control::Epoch { .. }
+                    | Control::Halt { .. }
+                    | Control::End { .. }
+                    | Control::Steer { .. } => {}
                 }
             }
             if Clock::now() >= deadline {
@@ -396,7 +406,12 @@ impl<'a> Agent<'a> {
             match c {
                 Control::Ack { step } => self.acked = self.acked.max(step),
                 Control::Stop { ok, reason } => return Err(Stop::Told { ok, reason }),
-                Control::Start { .. } | Control::Refused { .. } => {}
+                Control::Start { .. }
+                | Control::Refused { .. }
+                | Control::Epoch { .. }
+                | Control::Halt { .. }
+                | Control::End { .. }
+                | Control::Steer { .. } => {}
             }
         }
         Ok(())
