@@ -5,6 +5,12 @@
 # coordinator), the loop jitter (how late each instant woke: median over loops of their p50,
 # worst p99, worst max) and the worst p99 data age over every link, as a markdown table.
 #
+# Method I (lagrange) throughout, the coordinated method: every robot → coordinator → every
+# robot each period, 2n messages. Method II with the team configs' stiff springs (K_s = 1000 …
+# 5000) is not stable under a 100 Hz zero-order hold (the sampled model diverges too), so its
+# rows would end early for numerical reasons. max_age = 1 s, so that a loaded machine's stalls
+# show as misses and jitter rather than as a robot taken for dead.
+#
 #   scripts/bench-realtime.sh [SECONDS]    (simulated = wall seconds per run, default 4)
 #
 # Build first: cargo build --release -p formation
@@ -22,16 +28,20 @@ bench() {
   local period
   period=$(python3 -c "print(1 / $hz)")
   sed -e "s/^t_final = .*/t_final = $secs/" "$scenario" > "$tmp/$name.toml"
-  printf '\n[control]\nperiod = %s\n' "$period" >> "$tmp/$name.toml"
+  printf '\n[control]\nperiod = %s\n\n[network]\nmax_age = 1.0\n' "$period" >> "$tmp/$name.toml"
   local load
   load=$(cut -d' ' -f1 /proc/loadavg)
   local status=0
-  taskset -c 0,1 "$bin" launch "$tmp/$name.toml" --clock realtime --out "$tmp/$name" -q || status=$?
+  taskset -c 0,1 "$bin" launch "$tmp/$name.toml" --clock realtime --method lagrange --out "$tmp/$name" -q || status=$?
   python3 - "$tmp/$name/summary.json" "$hz" "$load" "$status" <<'PY'
 import json, statistics, sys
 s = json.load(open(sys.argv[1]))
 hz, load, status = sys.argv[2], sys.argv[3], sys.argv[4]
-c = s["comm"]
+c = s.get("comm")
+if c is None:
+    err = (s.get("error") or {}).get("message", "")
+    print(f"| ? | {hz} Hz | {s['method']} | — | — | — | — | — | — | — | {s['status']} (exit {status}): {err} | {load} |")
+    sys.exit(0)
 loops = c["robots"] + ([c["coordinator"]] if c.get("coordinator") else [])
 ticks = sum(l["ticks"] for l in loops)
 miss = sum(l["deadline_misses"] for l in loops)

@@ -51,14 +51,19 @@ fn epoch_lead(n: usize) -> Duration {
 /// How long after a steering request its target holds: the agents have it by then.
 const STEER_LEAD: f64 = 0.02;
 
+/// A change of target: from when, and where.
+type Steered = (f64, [f64; 2]);
+
 /// What the real-time loop gathered.
 struct Gathered {
     tracks: Vec<Track>,
     rconds: Vec<(f64, f64)>,
-    steers: Vec<(f64, [f64; 2])>,
+    steers: Vec<Steered>,
     loops: Vec<Option<LoopReport>>,
     stats: LoopStats,
     dead: Option<Dead>,
+    /// The coordinator's numerical failure (a singular J M⁻¹ Jᵀ, …), which ended the run.
+    failure: Option<SimError>,
     end_t: f64,
 }
 
@@ -140,7 +145,10 @@ impl Coordinator<'_, '_> {
             return Ok(code);
         };
         // The trajectory on the output grid, as a lock-step run writes it.
-        let (outcome, steers_applied) = self.resampled(&g, &mut traj)?;
+        let (mut outcome, steers_applied) = self.resampled(&g, &mut traj)?;
+        if outcome.error.is_none() {
+            outcome.error = g.failure.clone();
+        }
         let path = traj.finish()?;
         let mut summary = Summary::new(sc, kind, RunForm::Realtime, &outcome, wall, &path);
         let comm = &sc.comm;
@@ -187,7 +195,11 @@ impl Coordinator<'_, '_> {
         }
         let (events, total) = books.into_events();
         summary.comm = Some(summary_of(comm, "realtime", robots, Some(coordinator), links, events, total));
-        let mut code = if outcome.error.is_some() { EXIT_NUMERICAL } else { EXIT_OK };
+        let mut code = EXIT_OK;
+        if let Some(e) = &outcome.error {
+            error!("run stopped: {e}");
+            code = EXIT_NUMERICAL;
+        }
         if let Some(d) = g.dead {
             let message = d.message(&sc.names);
             summary.fail(RunFailure {
@@ -288,6 +300,7 @@ impl Coordinator<'_, '_> {
             loops: vec![None; n],
             stats: LoopStats::default(),
             dead: None,
+            failure: None,
             end_t: sc.sim.t_final,
         };
         let timing = comm.coordinator;
@@ -337,14 +350,26 @@ impl Coordinator<'_, '_> {
             }
             if let Some(model) = self.model.as_mut() {
                 let before = events.len();
-                let (t_data, f) = model
-                    .tick(&p, method, t, &sc.names, &mut events)
-                    .map_err(|e| End::Numerical(SimError { step: 0, t, cause: SimCause::Method(e) }))?;
-                forces.copy_from_slice(f);
+                let ticked = match model.tick(&p, method, t, &sc.names, &mut events) {
+                    Ok((t_data, f)) => {
+                        forces.copy_from_slice(f);
+                        Some(t_data)
+                    }
+                    Err(e) => {
+                        let step = g.stats.ticks as usize;
+                        g.failure = Some(SimError { step, t, cause: SimCause::Method(e) });
+                        None
+                    }
+                };
                 for e in events.drain(before..) {
                     warn!(t = e.t, "{}", e.what);
                     self.rt_events.push(e);
                 }
+                let Some(t_data) = ticked else {
+                    // The run ends here; its outputs go up to now.
+                    g.end_t = t;
+                    break;
+                };
                 for (r, f) in forces.iter().enumerate() {
                     let msg = ForceFrame { tick: g.stats.ticks, robot: r as u32, t, t_data, g: *f };
                     let seq = self.out_down[r].take();
@@ -414,11 +439,7 @@ impl Coordinator<'_, '_> {
     }
 
     /// Writes the resampled trajectory; returns the outcome and the steering changes applied.
-    fn resampled(
-        &mut self,
-        g: &Gathered,
-        traj: &mut TrajectoryWriter,
-    ) -> Result<(Outcome, Vec<(f64, [f64; 2])>)> {
+    fn resampled(&mut self, g: &Gathered, traj: &mut TrajectoryWriter) -> Result<(Outcome, Vec<Steered>)> {
         let sc = self.sc;
         let n = sc.problem.n();
         let mut p = sc.problem.clone();
