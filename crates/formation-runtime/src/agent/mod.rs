@@ -210,6 +210,16 @@ impl<'a> Agent<'a> {
             scenario_hash: sc.hash,
             method: method.to_string(),
         });
+        let prepared = match self.spec.clock {
+            crate::realtime::ClockMode::Realtime => match self.prepare_realtime(sc) {
+                Ok(robot) => Some(robot),
+                Err(e) => {
+                    error!("cannot start: {e}");
+                    return EXIT_REFUSED;
+                }
+            },
+            _ => None,
+        };
         match self.handshake(link, &hello) {
             Ok(()) => info!("admitted, starting"),
             Err(Stop::Refused(reason)) | Err(Stop::Told { reason, .. }) => {
@@ -225,9 +235,9 @@ impl<'a> Agent<'a> {
                 return EXIT_PEER;
             }
         }
-        let outcome = match self.spec.clock {
-            crate::realtime::ClockMode::Realtime => self.realtime(link, sc),
-            _ => self.integrate(link, sc),
+        let outcome = match prepared {
+            Some(robot) => self.realtime(link, sc, robot),
+            None => self.integrate(link, sc),
         }
         .map_err(|e| self.root_cause(link, e));
         match outcome {

@@ -53,18 +53,24 @@ pub(crate) fn accept_gap(slot: &mut Option<(u64, Sequence)>, instance: u64, seq:
 }
 
 impl Agent<'_> {
+    /// This robot's plant and controller at the start (built before the handshake, so that
+    /// nothing heavy runs between the coordinator's start and its epoch).
+    pub(super) fn prepare_realtime(&self, sc: &Scenario) -> Result<RobotLoop, String> {
+        let kind = self.spec.method.unwrap_or(sc.default_method);
+        let start = Start::new(sc, kind).map_err(|e| e.to_string())?;
+        Ok(RobotLoop::new(sc, kind, &sc.comm, self.robot, &start))
+    }
+
     /// The real-time run of this robot, from the coordinator's epoch to the end; reports what
     /// it measured.
-    pub(super) fn realtime(&mut self, link: &mut dyn AgentLink, sc: &Scenario) -> Result<(), Stop> {
-        let kind = self.spec.method.unwrap_or(sc.default_method);
+    pub(super) fn realtime(
+        &mut self,
+        link: &mut dyn AgentLink,
+        sc: &Scenario,
+        mut robot: RobotLoop,
+    ) -> Result<(), Stop> {
         let comm = &sc.comm;
         let r = self.robot;
-        let start = Start::new(sc, kind).map_err(|e| Stop::Numerical {
-            step: 0,
-            t: sc.sim.t0,
-            cause: e.to_string(),
-        })?;
-        let mut robot = RobotLoop::new(sc, kind, comm, r, &start);
         let mut p = sc.problem.clone();
         let epoch = self.await_epoch(link)?;
         let timing = comm.robots[r];

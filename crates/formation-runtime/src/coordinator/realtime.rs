@@ -43,9 +43,9 @@ use crate::transport::CoordinatorLink;
 use crate::{EXIT_NUMERICAL, EXIT_OK, EXIT_PEER, EXIT_TERMINATED};
 
 /// How far ahead of now the coordinator puts the epoch, so that every agent has read it
-/// before: 300 ms and 5 ms per robot.
+/// before: 300 ms and 10 ms per robot.
 fn epoch_lead(n: usize) -> Duration {
-    Duration::from_millis(300 + 5 * n as u64)
+    Duration::from_millis(300 + 10 * n as u64)
 }
 
 /// How long after a steering request its target holds: the agents have it by then.
@@ -81,6 +81,15 @@ impl Coordinator<'_, '_> {
         let p = &sc.problem;
         let n = p.n();
         let mut traj = TrajectoryWriter::steerable(out, &sc.names, p)?;
+        // Everything the loop needs is built before the epoch is set.
+        let g = match self.prepare_realtime(method, kind) {
+            Ok(g) => g,
+            Err(e) => {
+                error!("cannot start the run: {e}");
+                let _ = self.send_control(link, &Control::Stop { ok: false, reason: e });
+                return Ok(EXIT_PEER);
+            }
+        };
         let mut mailbox = Mailbox::create(out)?;
         let members: Vec<Admitted> =
             hellos.iter().map(|h| Admitted { robot: h.robot, instance: h.instance }).collect();
@@ -94,7 +103,7 @@ impl Coordinator<'_, '_> {
         }
         info!(epoch_ns = epoch, "real-time run started");
         let wall = Clock::now();
-        let gathered = self.realtime_loop(link, method, kind, epoch, &mut mailbox);
+        let gathered = self.realtime_loop(link, method, epoch, &mut mailbox, g);
         let (g, end) = match gathered {
             Ok(g) => (Some(g), None),
             Err(e) => (None, Some(e)),
@@ -266,34 +275,21 @@ impl Coordinator<'_, '_> {
         Ok(code)
     }
 
-    /// The loop from the epoch to the end, then the agents' reports.
-    fn realtime_loop(
-        &mut self,
-        link: &mut dyn CoordinatorLink,
-        method: &mut dyn Split,
-        kind: MethodKind,
-        epoch: u64,
-        mailbox: &mut Mailbox,
-    ) -> Result<Gathered, End> {
+    /// The coordinator's model (Methods I and III) and every robot's track at the start.
+    fn prepare_realtime(&mut self, method: &dyn Split, kind: MethodKind) -> Result<Gathered, String> {
         let sc = self.sc;
         let n = sc.problem.n();
-        let comm = &sc.comm;
         let t0 = sc.sim.t0;
-        let start = Start::new(sc, kind).map_err(|e| End::Peer {
-            robot: None,
-            step: None,
-            message: e.to_string(),
-        })?;
-        self.model = method.has_coordinator().then(|| CoordinatorModel::new(sc, kind, comm, &start));
-        let mut p = sc.problem.clone();
+        let start = Start::new(sc, kind).map_err(|e| e.to_string())?;
+        self.model = method.has_coordinator().then(|| CoordinatorModel::new(sc, kind, &sc.comm, &start));
         let tracks: Vec<Track> = (0..n)
             .map(|r| {
                 let x0 = &start.x0[start.slices[r].clone()];
-                let plant = Plant::new(p.robots[r].clone(), sc.sim.integrator, x0, t0, sc.sim.dt);
+                let plant = Plant::new(sc.problem.robots[r].clone(), sc.sim.integrator, x0, t0, sc.sim.dt);
                 Track::new(t0, plant.kinematics())
             })
             .collect();
-        let mut g = Gathered {
+        Ok(Gathered {
             tracks,
             rconds: Vec::new(),
             steers: Vec::new(),
@@ -302,7 +298,23 @@ impl Coordinator<'_, '_> {
             dead: None,
             failure: None,
             end_t: sc.sim.t_final,
-        };
+        })
+    }
+
+    /// The loop from the epoch to the end, then the agents' reports.
+    fn realtime_loop(
+        &mut self,
+        link: &mut dyn CoordinatorLink,
+        method: &mut dyn Split,
+        epoch: u64,
+        mailbox: &mut Mailbox,
+        mut g: Gathered,
+    ) -> Result<Gathered, End> {
+        let sc = self.sc;
+        let n = sc.problem.n();
+        let comm = &sc.comm;
+        let t0 = sc.sim.t0;
+        let mut p = sc.problem.clone();
         let timing = comm.coordinator;
         let mut sched = Schedule::new(epoch, timing.phase_ns, timing.period_ns);
         let run_time = |now: u64| t0 + now.saturating_sub(epoch) as f64 / NS;
