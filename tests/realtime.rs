@@ -169,14 +169,15 @@ fn realtime_agrees_with_the_sampled_model() {
 /// Bands of the agreement test. The real-time run differs from the model by what the model
 /// leaves out: the transport's latency (tens of µs) and, above all, a loaded machine waking each
 /// loop late (jitter, missed instants: the previous command is held longer). Measured on the
-/// two-core machine at load averages from 6 to 105 (4 to 9 % of the instants missed; see
-/// docs/realtime.md), max formation error over the sampled run's: penalty 1.03, 1.15; lagrange
-/// 1.08, 1.11 (without the delay up to 1.45 for penalty); final centroid apart: penalty 7.7 and
-/// 9.5 cm (its path is sensitive: the delay stalls it 2 m short of the target), lagrange 1.8 and
-/// 2.4 mm. The bands: the ratio in [2/3, 3/2] for both, the centroid within 25 cm (penalty) and
-/// 2 cm (lagrange).
-const PENALTY_BAND: (f64, f64) = (1.5, 0.25);
-const LAGRANGE_BAND: (f64, f64) = (1.5, 0.02);
+/// two-core machine at load averages from 6 to 105 (1 to 9 % of the instants missed; see
+/// docs/realtime.md), max formation error over the sampled run's: penalty 1.00 to 1.15, lagrange
+/// 1.08 to 1.55 (Method I's small error is a transient that a held force lengthens); final
+/// centroid apart: penalty 0.6 to 9.5 cm (its path is sensitive: the delay stalls it 2 m short
+/// of the target), lagrange 0.7 to 2.4 mm. The bands, about twice the worst seen: the ratio in
+/// [1/2, 2] (penalty) and [1/3, 3] (lagrange), the centroid within 25 cm (penalty) and 2 cm
+/// (lagrange).
+const PENALTY_BAND: (f64, f64) = (2.0, 0.25);
+const LAGRANGE_BAND: (f64, f64) = (3.0, 0.02);
 
 /// (b) A paused robot (SIGSTOP) makes its neighbours' data of it stale: they brake (and log it),
 /// and resume when it continues (SIGCONT) before it is taken for dead.
@@ -184,9 +185,10 @@ const LAGRANGE_BAND: (f64, f64) = (1.5, 0.02);
 fn a_paused_robot_makes_its_neighbours_brake_and_resume() {
     let _s = serial();
     let dir = tempfile::tempdir().unwrap();
-    // Stale after 1 s of silence, dead after 2 s; the pause lasts 1.5 s.
+    // Stale after 2 s of silence, dead after 4 s; the pause lasts 2.6 s, so a loaded machine
+    // has 1.4 s to deliver the SIGCONT and let the robot speak again.
     let path =
-        variant(dir.path(), "stale", Some(6.0), "[control]\nperiod = 0.002\n\n[network]\nmax_age = 1.0\n");
+        variant(dir.path(), "stale", Some(8.0), "[control]\nperiod = 0.002\n\n[network]\nmax_age = 2.0\n");
     let run = unique("stale");
     let out = dir.path().join("out");
     let child = launch(&path, "penalty", &out, &run);
@@ -194,9 +196,9 @@ fn a_paused_robot_makes_its_neighbours_brake_and_resume() {
     std::thread::sleep(Duration::from_millis(1500));
     let pid = agent_pid(&run, 1);
     signal(pid, libc::SIGSTOP);
-    std::thread::sleep(Duration::from_millis(1500));
+    std::thread::sleep(Duration::from_millis(2600));
     signal(pid, libc::SIGCONT);
-    let (st, _, err) = finish(child, bound(6.0));
+    let (st, _, err) = finish(child, bound(8.0));
     let s = summary(&out);
     assert!(st.success(), "the run completes after the pause: {err}\n{s}");
     let robots = s["comm"]["robots"].as_array().unwrap();
