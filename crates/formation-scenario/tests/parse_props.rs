@@ -117,14 +117,23 @@ fn check(path: &Path, text: &str) -> Result<(), TestCaseError> {
             for i in &e.issues {
                 prop_assert!(!i.field.is_empty() && !i.problem.is_empty() && !i.fix.is_empty(), "{i:?}");
             }
-            prop_assert!(e.to_string().contains(&path.display().to_string()), "the message names the file: {e}");
+            prop_assert!(
+                e.to_string().contains(&path.display().to_string()),
+                "the message names the file: {e}"
+            );
         }
         Ok(sc) => {
             let s = &sc.sim;
             prop_assert!(s.dt.is_finite() && s.dt > 0.0, "dt = {}", s.dt);
             prop_assert!(s.t_final.is_finite() && s.t_final > s.t0, "t0 = {}, t_final = {}", s.t0, s.t_final);
-            let max = sc.file.as_ref().map_or(formation_scenario::schema::DEFAULT_MAX_STEPS, |f| f.limits.max_steps);
-            prop_assert!((s.t_final - s.t0) / s.dt <= max as f64 * (1.0 + 1e-9), "steps within [limits] max_steps");
+            let max = sc
+                .file
+                .as_ref()
+                .map_or(formation_scenario::schema::DEFAULT_MAX_STEPS, |f| f.limits.max_steps);
+            prop_assert!(
+                (s.t_final - s.t0) / s.dt <= max as f64 * (1.0 + 1e-9),
+                "steps within [limits] max_steps"
+            );
             prop_assert_eq!(sc.names.len(), sc.init.len());
             for n in &sc.names {
                 prop_assert!(
@@ -135,7 +144,12 @@ fn check(path: &Path, text: &str) -> Result<(), TestCaseError> {
                 );
             }
             for r in &sc.init {
-                prop_assert!([r.position.x, r.position.y, r.velocity.x, r.velocity.y, r.heading].iter().all(|x| x.is_finite()), "{r:?}");
+                prop_assert!(
+                    [r.position.x, r.position.y, r.velocity.x, r.velocity.y, r.heading]
+                        .iter()
+                        .all(|x| x.is_finite()),
+                    "{r:?}"
+                );
             }
         }
     }
