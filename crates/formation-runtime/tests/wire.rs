@@ -9,7 +9,9 @@ use formation_runtime::protocol::agent_to_agent::UpMsg;
 use formation_runtime::protocol::agent_to_coordinator::{AgentReport, Hello, RecMsg, Status};
 use formation_runtime::protocol::control::Request;
 use formation_runtime::protocol::coordinator_to_agent::{Admitted, Control, DownMsg};
-use formation_runtime::protocol::wire::{Codec, WireError, HEADER_LEN, MAC_LEN, MAGIC, MAX_BLOB, MAX_FRAME, WIRE_VERSION};
+use formation_runtime::protocol::wire::{
+    Codec, WireError, HEADER_LEN, MAC_LEN, MAGIC, MAX_BLOB, MAX_FRAME, WIRE_VERSION,
+};
 use formation_runtime::secret::RunSecret;
 use formation_runtime::transport::Evidence;
 use proptest::prelude::*;

@@ -117,14 +117,23 @@ fn check(path: &Path, text: &str) -> Result<(), TestCaseError> {
             for i in &e.issues {
                 prop_assert!(!i.field.is_empty() && !i.problem.is_empty() && !i.fix.is_empty(), "{i:?}");
             }
-            prop_assert!(e.to_string().contains(&path.display().to_string()), "the message names the file: {e}");
+            prop_assert!(
+                e.to_string().contains(&path.display().to_string()),
+                "the message names the file: {e}"
+            );
         }
         Ok(sc) => {
             let s = &sc.sim;
             prop_assert!(s.dt.is_finite() && s.dt > 0.0, "dt = {}", s.dt);
             prop_assert!(s.t_final.is_finite() && s.t_final > s.t0, "t0 = {}, t_final = {}", s.t0, s.t_final);
-            let max = sc.file.as_ref().map_or(formation_scenario::schema::DEFAULT_MAX_STEPS, |f| f.limits.max_steps);
-            prop_assert!((s.t_final - s.t0) / s.dt <= max as f64 * (1.0 + 1e-9), "steps within [limits] max_steps");
+            let max = sc
+                .file
+                .as_ref()
+                .map_or(formation_scenario::schema::DEFAULT_MAX_STEPS, |f| f.limits.max_steps);
+            prop_assert!(
+                (s.t_final - s.t0) / s.dt <= max as f64 * (1.0 + 1e-9),
+                "steps within [limits] max_steps"
+            );
             prop_assert_eq!(sc.names.len(), sc.init.len());
             for n in &sc.names {
                 prop_assert!(
@@ -135,7 +144,12 @@ fn check(path: &Path, text: &str) -> Result<(), TestCaseError> {
                 );
             }
             for r in &sc.init {
-                prop_assert!([r.position.x, r.position.y, r.velocity.x, r.velocity.y, r.heading].iter().all(|x| x.is_finite()), "{r:?}");
+                prop_assert!(
+                    [r.position.x, r.position.y, r.velocity.x, r.velocity.y, r.heading]
+                        .iter()
+                        .all(|x| x.is_finite()),
+                    "{r:?}"
+                );
             }
         }
     }
@@ -155,9 +169,6 @@ proptest! {
         for e in &edits {
             t = apply(&t, e);
         }
-        if std::env::var_os("PARSE_PROPS_TRACE").is_some() {
-            eprintln!("CASE {} {edits:?}", path.display());
-        }
         check(path, &t)?;
     }
 
@@ -175,4 +186,21 @@ fn every_config_as_shipped_is_accepted() {
             panic!("{e}");
         }
     }
+}
+
+#[test]
+fn found_by_the_properties_each_refused_with_its_field() {
+    let cfg = |name: &str| seeds().iter().find(|(p, _)| p.ends_with(name)).expect(name).1.clone();
+    // A moving scenario's span checked along its step grid: t_final = 2.6e56 hung validation
+    // building that grid before the step-count limit refused it.
+    let huge = cfg("mixed-team.toml").replace("t_final = 20.0", "t_final = 2.6e56");
+    let e = Scenario::from_str(&huge, Path::new("huge.toml")).expect_err("refused");
+    assert!(e.issues.iter().any(|i| i.field == "time.dt" && i.problem.contains("max_steps")), "{e}");
+    // A heading of nan was accepted.
+    let nan = cfg("unicycle-limits.toml").replace("heading = 3.9", "heading = nan");
+    let e = Scenario::from_str(&nan, Path::new("nan.toml")).expect_err("refused");
+    assert!(e.issues.iter().any(|i| i.field.ends_with(".heading")), "{e}");
+    // A stray carriage return: toml's message was empty.
+    let e = Scenario::from_str("\r\0", Path::new("cr.toml")).expect_err("refused");
+    assert!(e.issues.iter().all(|i| !i.problem.is_empty()), "{e}");
 }

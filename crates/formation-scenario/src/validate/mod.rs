@@ -125,7 +125,8 @@ pub(super) fn validate(file: &ScenarioFile, check_default_method: bool) -> Resul
     let edges = formation::formation(&mut c, file, &robots.names, &robots.init);
     let motion_kinks: Vec<f64> = target.kinks().chain(built.kinks()).collect();
     let moves = !target.is_fixed() || built.moves();
-    if let Some(grid) = step_grid(&file.time, &edges.edges, motion_kinks).filter(|_| moves) {
+    let grid = if moves { step_grid(&file.time, &file.limits, &edges.edges, motion_kinks) } else { None };
+    if let Some(grid) = grid {
         motion::check_along(&mut c, &target, &field::target_field(&target), &terms, grid);
     }
     let (n, m) = (file.robots.len(), edges.edges.len());
@@ -223,14 +224,16 @@ fn time(c: &mut Check, t: &TimeCfg, limits: &LimitsCfg) -> Option<Integrator> {
     integrator
 }
 
-/// The step times of the run the file describes (its kinks included), if `[time]` is valid.
+/// The step times of the run the file describes (its kinks included), if `[time]` is valid
+/// (a step count beyond `[limits] max_steps` is refused by [`time`], and never built here).
 fn step_grid(
     t: &TimeCfg,
+    limits: &LimitsCfg,
     edges: &[formation_core::formation::Edge],
     mut kinks: Vec<f64>,
 ) -> Option<TimeGrid> {
     let ok = |x: f64| x.is_finite() && x > 0.0;
-    if !(ok(t.dt) && ok(t.t_final) && t.dt <= t.t_final) {
+    if !(ok(t.dt) && ok(t.t_final) && t.dt <= t.t_final && t.t_final / t.dt <= limits.max_steps as f64) {
         return None;
     }
     kinks.extend(edges.iter().flat_map(|e| e.length.kinks().iter().map(|k| k.0)));
