@@ -190,7 +190,12 @@ fn a_killed_coordinator_leaves_a_summary_and_whole_rows() {
         let run = unique(&format!("kc{}", &method[..1]));
         let launcher = launch(&scenario, method, &out, &run, &[]);
         let pid = pid_of(&run, "coordinator");
-        std::thread::sleep(Duration::from_millis(1500));
+        // Mid-run: once rows are being written (a loaded machine may take seconds to start).
+        let t0 = Instant::now();
+        while std::fs::read_to_string(out.join("trajectory.csv")).map_or(0, |t| t.lines().count()) < 200 {
+            assert!(t0.elapsed() < Duration::from_secs(120), "{method}: the run did not start");
+            std::thread::sleep(Duration::from_millis(20));
+        }
         signal(pid, libc::SIGKILL);
         let (st, _, err) = finish(launcher, Duration::from_secs(30));
         assert_eq!(st.code(), Some(4), "{method}: {err}");

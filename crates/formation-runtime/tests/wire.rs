@@ -16,7 +16,7 @@ use formation_runtime::secret::RunSecret;
 use formation_runtime::transport::Evidence;
 use proptest::prelude::*;
 
-const TAG: u64 = 0x5eed_0f_5eed;
+const TAG: u64 = 0x005e_ed0f_5eed;
 const KEY: [u8; 32] = [3; 32];
 
 fn codec(sender: u32, instance: u64) -> Codec {

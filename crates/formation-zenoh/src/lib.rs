@@ -1,7 +1,8 @@
 //! The Zenoh transport of formation: [`Zenoh`] implements the runtime's
 //! [`Transport`](formation_runtime::transport::Transport) over Zenoh 1.10 sessions, so that the
 //! coordinator and every agent of a run can each be on its own host. The frames, deadlines,
-//! membership and failure reports are the runtime's, the same as over iceoryx2 on one host.
+//! membership and failure reports are the runtime's, the same as over shared memory on one
+//! host.
 //!
 //! * [`options`]: endpoints (`--listen`, `--connect`), a JSON5 configuration file
 //!   (`--zenoh-config`), mutual TLS, and this crate's defaults (the coordinator is the router,

@@ -500,9 +500,11 @@ impl ZenohArgs {
                 (vec![e.clone()], vec![e])
             }
         };
-        let mut pl = formation_runtime::launch::Placement::default();
-        pl.coordinator_args = self.shared_args();
-        pl.agent_args = self.shared_args();
+        let mut pl = formation_runtime::launch::Placement {
+            coordinator_args: self.shared_args(),
+            agent_args: self.shared_args(),
+            ..Default::default()
+        };
         for e in &listen {
             pl.coordinator_args.extend(["--listen".into(), e.clone()]);
         }
