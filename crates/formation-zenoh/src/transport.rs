@@ -178,19 +178,6 @@ struct ZenohAgent {
     ctl: usize,
 }
 
-impl Link for ZenohAgent {
-    fn me(&self) -> Member {
-        self.j.me
-    }
-    fn wait(&mut self, until: Instant) -> Result<(), TransportError> {
-        self.j.wait(until);
-        Ok(())
-    }
-    fn check_peers(&mut self, peers: &[Peer]) -> Result<(), PeerGone> {
-        self.j.members.check(peers)
-    }
-}
-
 impl AgentLink for ZenohAgent {
     fn send_up(&mut self, frame: &[u8]) -> Result<(), TransportError> {
         self.up_own.send(frame)
@@ -221,18 +208,25 @@ struct ZenohCoordinator {
     status: usize,
 }
 
-impl Link for ZenohCoordinator {
-    fn me(&self) -> Member {
-        self.j.me
-    }
-    fn wait(&mut self, until: Instant) -> Result<(), TransportError> {
-        self.j.wait(until);
-        Ok(())
-    }
-    fn check_peers(&mut self, peers: &[Peer]) -> Result<(), PeerGone> {
-        self.j.members.check(peers)
-    }
+/// `Link` of a role's endpoints: every role waits on and judges its peers through its session.
+macro_rules! link_through_session {
+    ($($role:ty),*) => {$(
+        impl Link for $role {
+            fn me(&self) -> Member {
+                self.j.me
+            }
+            fn wait(&mut self, until: Instant) -> Result<(), TransportError> {
+                self.j.wait(until);
+                Ok(())
+            }
+            fn check_peers(&mut self, peers: &[Peer]) -> Result<(), PeerGone> {
+                self.j.members.check(peers)
+            }
+        }
+    )*};
 }
+
+link_through_session!(ZenohAgent, ZenohCoordinator);
 
 impl CoordinatorLink for ZenohCoordinator {
     fn send_down(&mut self, robot: u32, frame: &[u8]) -> Result<(), TransportError> {
