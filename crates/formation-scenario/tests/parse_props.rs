@@ -169,9 +169,6 @@ proptest! {
         for e in &edits {
             t = apply(&t, e);
         }
-        if std::env::var_os("PARSE_PROPS_TRACE").is_some() {
-            eprintln!("CASE {} {edits:?}", path.display());
-        }
         check(path, &t)?;
     }
 
@@ -189,4 +186,21 @@ fn every_config_as_shipped_is_accepted() {
             panic!("{e}");
         }
     }
+}
+
+#[test]
+fn found_by_the_properties_each_refused_with_its_field() {
+    let cfg = |name: &str| seeds().iter().find(|(p, _)| p.ends_with(name)).expect(name).1.clone();
+    // A moving scenario's span checked along its step grid: t_final = 2.6e56 hung validation
+    // building that grid before the step-count limit refused it.
+    let huge = cfg("mixed-team.toml").replace("t_final = 20.0", "t_final = 2.6e56");
+    let e = Scenario::from_str(&huge, Path::new("huge.toml")).expect_err("refused");
+    assert!(e.issues.iter().any(|i| i.field == "time.dt" && i.problem.contains("max_steps")), "{e}");
+    // A heading of nan was accepted.
+    let nan = cfg("unicycle-limits.toml").replace("heading = 3.9", "heading = nan");
+    let e = Scenario::from_str(&nan, Path::new("nan.toml")).expect_err("refused");
+    assert!(e.issues.iter().any(|i| i.field.ends_with(".heading")), "{e}");
+    // A stray carriage return: toml's message was empty.
+    let e = Scenario::from_str("\r\0", Path::new("cr.toml")).expect_err("refused");
+    assert!(e.issues.iter().all(|i| !i.problem.is_empty()), "{e}");
 }
