@@ -229,7 +229,7 @@ fn a_killed_agent_stops_everyone_within_two_seconds_and_keeps_the_trajectory() {
         assert!(!st.success(), "the launch must fail");
         // The coordinator and the other agents exited on their own within 2 s (the launcher
         // would only step in after 3 s).
-        assert!(took < Duration::from_millis(2900), "{method}: the run took {took:?} to stop");
+        assert!(took < Duration::from_secs(2), "{method}: the run took {took:?} to stop");
         let log = std::fs::read_to_string(out.join("coordinator.log")).unwrap();
         assert!(
             log.contains("robot 1 (B)") && log.contains("step"),

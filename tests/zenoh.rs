@@ -21,6 +21,10 @@ use formation_zenoh::zenoh::{self, Wait};
 
 /// ch7 case 1 cut to this long: long enough to inject into, short enough for CI.
 const T_FINAL: &str = "2";
+/// The TLS run's t_final: long enough that the run is still going after every join attempt
+/// (3.5 s of wall time per simulated second here on an idle machine; the attempts take about
+/// 4 s), which the test checks rather than assumes.
+const TLS_T_FINAL: &str = "6";
 
 #[test]
 fn a_launch_over_zenoh_on_loopback_equals_formation_run() {
@@ -62,7 +66,8 @@ fn try_join(endpoint: &str, tls: Option<(&Path, Option<(&Path, &Path)>)>) -> Res
     let set = |c: &mut zenoh::Config, k: &str, v: &str| c.insert_json5(k, v).unwrap();
     set(&mut c, "mode", "\"client\"");
     set(&mut c, "connect/endpoints", &format!("[\"{endpoint}\"]"));
-    set(&mut c, "connect/timeout_ms", "3000");
+    // A refused handshake is retried until this timeout: one second is enough to connect.
+    set(&mut c, "connect/timeout_ms", "1000");
     set(&mut c, "connect/exit_on_failure", "true");
     set(&mut c, "scouting/multicast/enabled", "false");
     if let Some((ca, own)) = tls {
@@ -70,6 +75,8 @@ fn try_join(endpoint: &str, tls: Option<(&Path, Option<(&Path, &Path)>)>) -> Res
         if let Some((cert, key)) = own {
             set(&mut c, "transport/link/tls/connect_certificate", &format!("\"{}\"", cert.display()));
             set(&mut c, "transport/link/tls/connect_private_key", &format!("\"{}\"", key.display()));
+            // Without it Zenoh's client sends no certificate at all.
+            set(&mut c, "transport/link/tls/enable_mtls", "true");
         }
     }
     zenoh::open(c).wait().map_err(|e| e.to_string())
@@ -153,10 +160,14 @@ fn mutual_tls_keeps_out_processes_without_a_valid_certificate_and_plain_tcp_need
         "--run",
         &run,
         "--t-final",
-        T_FINAL,
+        TLS_T_FINAL,
     ]);
     wait_rows(&out, 10, Duration::from_secs(120));
     let ca = certs.ca.as_path();
+    // The team's own certificate joins (so the refusals below are the certificates' doing).
+    let member = try_join(&tls, Some((ca, Some((&certs.cert, &certs.key)))));
+    assert!(member.is_ok(), "the team's certificate joins: {:?}", member.err());
+    drop(member);
     let refused = [
         ("no client certificate", try_join(&tls, Some((ca, None)))),
         (
@@ -168,13 +179,14 @@ fn mutual_tls_keeps_out_processes_without_a_valid_certificate_and_plain_tcp_need
     for (what, r) in refused {
         assert!(r.is_err(), "{what}: the session was opened");
     }
-    // The team's own certificate does join (the refusals above are the certificates' doing).
-    let member = try_join(&tls, Some((ca, Some((&certs.cert, &certs.key)))));
-    assert!(member.is_ok(), "the team's certificate joins: {:?}", member.err());
-    drop(member);
+    let mut launcher = launcher;
+    assert!(
+        launcher.try_wait().expect("the launcher's status").is_none(),
+        "the run ended before the join attempts were done: they proved nothing (raise TLS_T_FINAL)"
+    );
     let (st, o, e) = finish(launcher, Duration::from_secs(300));
     assert!(st.success(), "{st}\n{o}\n{e}");
-    assert_same_as_formation_run(&out, &s, "penalty", &["--t-final", T_FINAL], work.path());
+    assert_same_as_formation_run(&out, &s, "penalty", &["--t-final", TLS_T_FINAL], work.path());
     for log in ["coordinator.log", "agent-0.log", "agent-1.log", "agent-2.log"] {
         let text = std::fs::read_to_string(out.join(log)).unwrap();
         assert!(!text.contains("ignored a frame"), "{log}: nothing reached the run:\n{text}");

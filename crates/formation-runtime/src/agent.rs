@@ -298,40 +298,15 @@ impl<'a> Agent<'a> {
     }
 
     /// Reads one control frame if there is one; `Ok(None)` when nothing (valid) is waiting.
-    /// Frames that do not verify are logged and dropped: an intruder cannot stop the run.
     fn next_control(&mut self, link: &mut dyn AgentLink) -> Result<Option<Control>, Stop> {
-        loop {
-            if !link.recv_control(&mut self.inbox).map_err(|e| PeerFault::Transport(e.to_string()))? {
-                return Ok(None);
-            }
-            let (h, c) = match self.codec.open_control(&self.inbox) {
-                Ok(v) => v,
-                Err(e) => {
-                    note_ignored(&mut self.report.skipped, "ctl", &self.inbox, &e);
-                    continue;
-                }
-            };
-            if h.sender != crate::ids::COORDINATOR_ID {
-                warn!(sender = h.sender, "ignored a control frame not sent by the coordinator");
-                self.report.skipped += 1;
-                continue;
-            }
-            if let Some(i) = self.coordinator.instance {
-                if h.instance != i {
-                    warn!(
-                        instance = format!("{:016x}", h.instance),
-                        "ignored a control frame of another coordinator"
-                    );
-                    self.report.skipped += 1;
-                    continue;
-                }
-            }
-            accept_seq(&mut self.seq_ctl, h.instance, h.seq).map_err(|want| PeerFault::Protocol {
-                role: Role::Coordinator,
-                what: format!("control frame {} where {want} was next (lost or replayed)", h.seq),
-            })?;
-            return Ok(Some(c));
-        }
+        let mut ctl = ControlIn {
+            codec: &self.codec,
+            inbox: &mut self.inbox,
+            seq: &mut self.seq_ctl,
+            coordinator: self.coordinator.instance,
+            skipped: &mut self.report.skipped,
+        };
+        ctl.next(link)
     }
 
     /// Sends the hello every [`HELLO_EVERY`] until the coordinator starts the run (admitting
@@ -518,11 +493,20 @@ impl<'a> Agent<'a> {
             let robot = me as u32;
             let admitted = self.coordinator.instance;
             let skipped = &mut self.report.skipped;
+            let seq_ctl = &mut self.seq_ctl;
             let got = self.waiter.until(link, deadline, &coordinator, |link| loop {
                 if !link.recv_down(inbox).map_err(|e| PeerFault::Transport(e.to_string()))? {
+                    // The coordinator stops the run (a robot died, say) while its agents wait
+                    // for a downlink that will not come: they leave at once.
+                    let mut ctl = ControlIn { codec, inbox, seq: seq_ctl, coordinator: admitted, skipped };
+                    while let Some(c) = ctl.next(link)? {
+                        if let Control::Stop { ok, reason } = c {
+                            return Err(Stop::Told { ok, reason });
+                        }
+                    }
                     return Ok(None);
                 }
-                let fault = |what: String| PeerFault::Protocol { role: Role::Coordinator, what };
+                let fault = |what: String| Stop::Peer(PeerFault::Protocol { role: Role::Coordinator, what });
                 let (h, m) = match codec.open_down(inbox) {
                     Ok(v) => v,
                     Err(e) if !e.verified() => {
@@ -653,6 +637,56 @@ impl<'a> Agent<'a> {
                 .map_err(|e| Stop::from_wait::<Stop>(e.lift(), &coordinator, self.spec.timeout))?;
             link.wait(deadline.min(Clock::now() + self.waiter.check_interval()))
                 .map_err(|e| PeerFault::Transport(e.to_string()))?;
+        }
+    }
+}
+
+/// What reading the control channel needs of an agent, borrowed apart from the rest of it so
+/// that a wait for another channel can watch for a stop too.
+struct ControlIn<'a> {
+    codec: &'a Codec,
+    inbox: &'a mut Vec<u8>,
+    seq: &'a mut Option<(u64, Sequence)>,
+    /// The admitted coordinator's instance (none before the start).
+    coordinator: Option<u64>,
+    skipped: &'a mut u64,
+}
+
+impl ControlIn<'_> {
+    /// Reads one control frame if there is one; `Ok(None)` when nothing (valid) is waiting.
+    /// Frames that do not verify are logged and dropped: an intruder cannot stop the run.
+    fn next(&mut self, link: &mut (impl AgentLink + ?Sized)) -> Result<Option<Control>, Stop> {
+        loop {
+            if !link.recv_control(self.inbox).map_err(|e| PeerFault::Transport(e.to_string()))? {
+                return Ok(None);
+            }
+            let (h, c) = match self.codec.open_control(self.inbox) {
+                Ok(v) => v,
+                Err(e) => {
+                    note_ignored(self.skipped, "ctl", self.inbox, &e);
+                    continue;
+                }
+            };
+            if h.sender != crate::ids::COORDINATOR_ID {
+                warn!(sender = h.sender, "ignored a control frame not sent by the coordinator");
+                *self.skipped += 1;
+                continue;
+            }
+            if let Some(i) = self.coordinator {
+                if h.instance != i {
+                    warn!(
+                        instance = format!("{:016x}", h.instance),
+                        "ignored a control frame of another coordinator"
+                    );
+                    *self.skipped += 1;
+                    continue;
+                }
+            }
+            accept_seq(self.seq, h.instance, h.seq).map_err(|want| PeerFault::Protocol {
+                role: Role::Coordinator,
+                what: format!("control frame {} where {want} was next (lost or replayed)", h.seq),
+            })?;
+            return Ok(Some(c));
         }
     }
 }

@@ -132,6 +132,10 @@ pub enum TransportError {
     /// The machine lacks what the run needs.
     #[error("{0}")]
     Resources(String),
+    /// The transport's options are wrong (an endpoint, a certificate, a configuration file):
+    /// said before any process starts, a bad option like any other.
+    #[error("{0}")]
+    Config(String),
     /// Cleaning up failed.
     #[error("cleaning up run {run}: {reason}")]
     Cleanup {

@@ -74,7 +74,7 @@ struct Joined {
 
 impl Joined {
     fn open(options: &ZenohOptions, run: &RunId, me: Member) -> Result<Self, TransportError> {
-        let cfg = options.config(me.role).map_err(|e| TransportError::Open(e.to_string()))?;
+        let cfg = options.config(me.role).map_err(|e| TransportError::Config(e.to_string()))?;
         let session = zenoh::open(cfg).wait().map_err(|e| open_err("opening the Zenoh session", e))?;
         let prefix = run_prefix(run);
         let inbox = Arc::new(Inbox::default());
@@ -329,6 +329,6 @@ impl Transport for Zenoh {
         self.options
             .config(Role::Coordinator)
             .map(|_| ())
-            .map_err(|e| TransportError::Resources(e.to_string()))
+            .map_err(|e| TransportError::Config(e.to_string()))
     }
 }
