@@ -71,7 +71,9 @@ ip netns add "$hub"; made_ns+=("$hub")
 ip -n "$hub" link add "${prefix}br" type bridge
 ip -n "$hub" link set "${prefix}br" up
 
-team=$rundir/team.env
+# team.env appears whole (written aside, renamed once complete): a reader polling for it never
+# sees half of it.
+team=$rundir/team.env.part
 hosts=$rundir/hosts.toml
 : >"$team"
 echo "HUB=$hub" >>"$team"
@@ -118,6 +120,7 @@ for ((k = 0; k < robots; k++)); do
   ip -n "$prefix-r$k" route get "$coord_addr" | grep -q "dev eth0" \
     || { echo "error: robot $k has no route to $coord_addr" >&2; exit 1; }
 done
+mv "$team" "$rundir/team.env"; team=$rundir/team.env
 echo "netns-team: $robots robots + coordinator in namespaces $prefix-*, hosts file $hosts" >&2
 
 FORMATION_HOSTS=$hosts FORMATION_TEAM=$team FORMATION_NETNS_PREFIX=$prefix "$@"

@@ -274,3 +274,44 @@ pub fn assert_same_as_formation_run(mp: &Path, scenario: &Path, method: &str, ex
     );
     assert_eq!(summary(mp)["metrics"], summary(&sp)["metrics"], "{}: the same metrics", mp.display());
 }
+
+/// The centroid of a three-robot trajectory row (t, then x, y, vx, vy per robot).
+pub fn centroid(row: &[f64]) -> [f64; 2] {
+    let n = 3.0;
+    [(row[1] + row[5] + row[9]) / n, (row[2] + row[6] + row[10]) / n]
+}
+
+/// ch7 case 2 with `extra` appended (and `t_final` replaced when given), in `dir/name.toml`:
+/// the real-time tests' scenarios.
+pub fn ch7_case2_with(dir: &Path, name: &str, t_final: Option<f64>, extra: &str) -> PathBuf {
+    let mut base = std::fs::read_to_string(config("ch7-case2.toml")).expect("ch7-case2.toml");
+    if let Some(t) = t_final {
+        base = base.replace("t_final = 8.0", &format!("t_final = {t}"));
+    }
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, format!("{base}\n{extra}\n")).expect("write the variant");
+    path
+}
+
+/// Controllers at 500 Hz, every link 5 ms of delay; max_age generous so that a process
+/// descheduled by the load does not make its neighbours brake (that is the staleness test's
+/// business). The delay makes the comparison exact in what the model cannot know: with none, a
+/// datum sent at a receiver's own instant is usable there in real time if the sender happened
+/// to run first (age ≈ 0.1 ms), and at the next instant in the model (age one period); with
+/// 5 ms, both use it at the first instant after 5 ms (age 6 ms).
+pub const REALTIME_AGREE: &str = "[control]\nperiod = 0.002\n\n[network]\ndelay = 0.005\nmax_age = 1.0\n";
+
+/// Bands of the real-time agreement tests (tests/realtime.rs, tests/netns.rs): the max formation
+/// error's ratio to the sampled model's, and metres between final centroids. The real-time run
+/// differs from the model by what the model leaves out: the transport's latency (tens of µs) and, above all, a loaded machine waking each
+/// loop late (jitter, missed instants: the previous command is held longer). Measured on the
+/// two-core machine at load averages from 6 to 105 (1 to 9 % of the instants missed; see
+/// docs/realtime.md), max formation error over the sampled run's: penalty 1.00 to 1.15, lagrange
+/// 1.08 to 1.55 (Method I's small error is a transient that a held force lengthens); final
+/// centroid apart: penalty 0.6 to 9.5 cm (its path is sensitive: the delay stalls it 2 m short
+/// of the target), lagrange 0.7 to 2.4 mm. The bands, about twice the worst seen: the ratio in
+/// [1/2, 2] (penalty) and [1/3, 3] (lagrange), the centroid within 25 cm (penalty) and 2 cm
+/// (lagrange).
+pub const PENALTY_BAND: (f64, f64) = (2.0, 0.25);
+/// Method I's band (see [`PENALTY_BAND`]).
+pub const LAGRANGE_BAND: (f64, f64) = (3.0, 0.02);

@@ -13,8 +13,9 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use formation_tests::{
-    assert_same_as_formation_run, config, csv_rows, finish, formation_bin, long_scenario, make_certs,
-    processes_with, repo, serial, summary, unique,
+    assert_same_as_formation_run, centroid, ch7_case2_with, config, csv_rows, finish, formation_bin,
+    long_scenario, make_certs, processes_with, repo, run_to, serial, summary, unique, PENALTY_BAND,
+    REALTIME_AGREE,
 };
 
 /// Whether this machine lets us make network namespaces; says why not when it does not.
@@ -125,6 +126,61 @@ fn ch7_case2_across_namespaces_equals_formation_run_under_every_method() {
         assert!(processes_with(&run).is_empty(), "processes of {run} outlive the team");
         assert!(namespaces_left(&prefix).is_empty(), "namespaces left: {:?}", namespaces_left(&prefix));
     }
+}
+
+/// Real time across hosts: ch7 case 2 under Method II (agent to agent, every robot in its own
+/// namespace, over mutual TLS) agrees with the sampled model as on one host (the bands of
+/// tests/realtime.rs), and the team leaves nothing behind.
+#[test]
+fn a_realtime_run_across_namespaces_agrees_with_the_sampled_model() {
+    if !namespaces() {
+        return;
+    }
+    let _s = serial();
+    let work = work();
+    let certs = make_certs(work.path(), &["169.254.100.1"]);
+    let tls = format!(
+        "--clock realtime --tls-ca {} --tls-cert {} --tls-key {}",
+        certs.ca.display(),
+        certs.cert.display(),
+        certs.key.display()
+    );
+    let s = ch7_case2_with(work.path(), "agree", None, REALTIME_AGREE);
+    let sampled = work.path().join("sampled");
+    let (st, _, err) = run_to(
+        &["run", s.to_str().unwrap(), "--clock", "sampled", "--method", "penalty", "-q", "--out"]
+            .into_iter()
+            .chain([sampled.to_str().unwrap()])
+            .collect::<Vec<_>>(),
+        Duration::from_secs(300),
+    );
+    assert!(st.success(), "sampled: {err}");
+    let prefix = format!("frt{}", std::process::id() % 10_000);
+    let out = work.path().join("rt");
+    let run = unique("nsrt");
+    let (st, o, e) =
+        finish(team(&prefix, 3, &launch_line(&s, "penalty", &out, &run, &tls)), Duration::from_secs(300));
+    assert!(st.success(), "real time across namespaces: {st}\n{o}\n{e}");
+    let (r, m) = (summary(&out), summary(&sampled));
+    assert_eq!(r["form"], "realtime", "{r}");
+    let (e_r, e_s) = (
+        r["metrics"]["formation_error_max"].as_f64().unwrap(),
+        m["metrics"]["formation_error_max"].as_f64().unwrap(),
+    );
+    let ratio = e_r / e_s;
+    println!(
+        "real time across namespaces: max formation error {e_r:.4e}, sampled {e_s:.4e}, ratio {ratio:.3}"
+    );
+    assert!(ratio < PENALTY_BAND.0 && ratio > 1.0 / PENALTY_BAND.0, "ratio {ratio} outside the band");
+    let (a, b) = (csv_rows(&out.join("trajectory.csv")), csv_rows(&sampled.join("trajectory.csv")));
+    assert_eq!(a.len(), b.len(), "resampled on the output grid, every row");
+    let (ca, cb) = (centroid(a.last().unwrap()), centroid(b.last().unwrap()));
+    let apart = (ca[0] - cb[0]).hypot(ca[1] - cb[1]);
+    assert!(apart < PENALTY_BAND.1, "final centroids {apart} m apart");
+    let log = std::fs::read_to_string(out.join("agent-1.log")).unwrap();
+    assert!(log.contains("transport=\"zenoh\""), "{log}");
+    assert!(processes_with(&run).is_empty(), "processes of {run} outlive the team");
+    assert!(namespaces_left(&prefix).is_empty(), "namespaces left: {:?}", namespaces_left(&prefix));
 }
 
 /// The faults the runtime must survive across hosts.

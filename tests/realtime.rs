@@ -4,30 +4,16 @@
 
 #![allow(unsafe_code)] // libc::kill of the processes the tests started
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Child;
 use std::time::{Duration, Instant};
 
-use formation_tests::{config, csv_rows, finish, leftovers, processes_with, run_to, start, summary, unique};
-
-static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
-/// One real-time run at a time: each is a team of processes sleeping to its deadlines, and two
-/// teams on two cores would measure each other.
-fn serial() -> std::sync::MutexGuard<'static, ()> {
-    SERIAL.lock().unwrap_or_else(|p| p.into_inner())
-}
-
-/// ch7 case 2 with `extra` appended (and `t_final` replaced when given), in `dir/name.toml`.
-fn variant(dir: &Path, name: &str, t_final: Option<f64>, extra: &str) -> PathBuf {
-    let mut base = std::fs::read_to_string(config("ch7-case2.toml")).expect("ch7-case2.toml");
-    if let Some(t) = t_final {
-        base = base.replace("t_final = 8.0", &format!("t_final = {t}"));
-    }
-    let path = dir.join(format!("{name}.toml"));
-    std::fs::write(&path, format!("{base}\n{extra}\n")).expect("write the variant");
-    path
-}
+// One real-time run at a time (`serial`): each is a team of processes sleeping to its
+// deadlines, and two teams on two cores would measure each other.
+use formation_tests::{
+    centroid, ch7_case2_with as variant, csv_rows, finish, leftovers, processes_with, run_to, serial, start,
+    summary, unique, LAGRANGE_BAND, PENALTY_BAND, REALTIME_AGREE,
+};
 
 fn launch(path: &Path, method: &str, out: &Path, run: &str) -> Child {
     start(&[
@@ -82,11 +68,6 @@ fn signal(pid: i32, sig: i32) {
 }
 
 /// The centroid of every robot in a trajectory row (3 robots).
-fn centroid(row: &[f64]) -> [f64; 2] {
-    let n = 3.0;
-    [(row[1] + row[5] + row[9]) / n, (row[2] + row[6] + row[10]) / n]
-}
-
 fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
     (a[0] - b[0]).hypot(a[1] - b[1])
 }
@@ -96,14 +77,6 @@ fn check_clean(run: &str) {
     assert!(leftovers(run).is_empty(), "files of {run} left: {:?}", leftovers(run));
 }
 
-/// Controllers at 500 Hz, every link 5 ms of delay; max_age generous so that a process
-/// descheduled by the load does not make its neighbours brake (that is the staleness test's
-/// business). The delay makes the comparison exact in what the model cannot know: with none, a
-/// datum sent at a receiver's own instant is usable there in real time if the sender happened
-/// to run first (age ≈ 0.1 ms), and at the next instant in the model (age one period); with
-/// 5 ms, both use it at the first instant after 5 ms (age 6 ms).
-const AGREE: &str = "[control]\nperiod = 0.002\n\n[network]\ndelay = 0.005\nmax_age = 1.0\n";
-
 /// (a) A real-time run and the sampled model of the same scenario, periods and network agree:
 /// under Method II (agent to agent) and Method I (through the coordinator), the maximum
 /// formation error and the final centroid of two real-time runs stay within a band of the
@@ -112,7 +85,7 @@ const AGREE: &str = "[control]\nperiod = 0.002\n\n[network]\ndelay = 0.005\nmax_
 fn realtime_agrees_with_the_sampled_model() {
     let _s = serial();
     let dir = tempfile::tempdir().unwrap();
-    let path = variant(dir.path(), "agree", None, AGREE);
+    let path = variant(dir.path(), "agree", None, REALTIME_AGREE);
     for (method, (ratio_band, centroid_band)) in [("penalty", PENALTY_BAND), ("lagrange", LAGRANGE_BAND)] {
         let sampled = dir.path().join(format!("{method}-sampled"));
         let (st, _, err) = run_to(
@@ -165,19 +138,6 @@ fn realtime_agrees_with_the_sampled_model() {
         }
     }
 }
-
-/// Bands of the agreement test. The real-time run differs from the model by what the model
-/// leaves out: the transport's latency (tens of µs) and, above all, a loaded machine waking each
-/// loop late (jitter, missed instants: the previous command is held longer). Measured on the
-/// two-core machine at load averages from 6 to 105 (1 to 9 % of the instants missed; see
-/// docs/realtime.md), max formation error over the sampled run's: penalty 1.00 to 1.15, lagrange
-/// 1.08 to 1.55 (Method I's small error is a transient that a held force lengthens); final
-/// centroid apart: penalty 0.6 to 9.5 cm (its path is sensitive: the delay stalls it 2 m short
-/// of the target), lagrange 0.7 to 2.4 mm. The bands, about twice the worst seen: the ratio in
-/// [1/2, 2] (penalty) and [1/3, 3] (lagrange), the centroid within 25 cm (penalty) and 2 cm
-/// (lagrange).
-const PENALTY_BAND: (f64, f64) = (2.0, 0.25);
-const LAGRANGE_BAND: (f64, f64) = (3.0, 0.02);
 
 /// (b) A paused robot (SIGSTOP) makes its neighbours' data of it stale: they brake (and log it),
 /// and resume when it continues (SIGCONT) before it is taken for dead.

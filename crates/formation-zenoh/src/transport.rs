@@ -326,9 +326,6 @@ impl Transport for Zenoh {
         let _ = plan;
         // The configuration is checked before any process starts (a bad endpoint or a missing
         // certificate is said once, here, rather than by every process).
-        self.options
-            .config(Role::Coordinator)
-            .map(|_| ())
-            .map_err(|e| TransportError::Config(e.to_string()))
+        self.options.config(Role::Coordinator).map(|_| ()).map_err(|e| TransportError::Config(e.to_string()))
     }
 }

@@ -387,19 +387,15 @@ impl<'a> Agent<'a> {
     /// Handles the control frames waiting between steps: acks advance the window, a stop ends
     /// the run.
     fn poll_control(&mut self, link: &mut dyn AgentLink) -> Result<(), Stop> {
-        while let Some(c) = self.next_control(link)? {
-            match c {
-                Control::Ack { step } => self.acked = self.acked.max(step),
-                Control::Stop { ok, reason } => return Err(Stop::Told { ok, reason }),
-                Control::Start { .. }
-                | Control::Refused { .. }
-                | Control::Epoch { .. }
-                | Control::Halt { .. }
-                | Control::End { .. }
-                | Control::Steer { .. } => {}
-            }
-        }
-        Ok(())
+        let acked = &mut self.acked;
+        let mut ctl = ControlIn {
+            codec: &self.codec,
+            inbox: &mut self.inbox,
+            seq: &mut self.seq_ctl,
+            coordinator: self.coordinator.instance,
+            skipped: &mut self.report.skipped,
+        };
+        ctl.between_steps(link, acked)
     }
 
     fn record(&mut self, link: &mut dyn AgentLink, step: u64, t: f64) -> Result<(), Stop> {
@@ -519,16 +515,14 @@ impl<'a> Agent<'a> {
             let admitted = self.coordinator.instance;
             let skipped = &mut self.report.skipped;
             let seq_ctl = &mut self.seq_ctl;
+            let acked = &mut self.acked;
             let got = self.waiter.until(link, deadline, &coordinator, |link| loop {
                 if !link.recv_down(inbox).map_err(|e| PeerFault::Transport(e.to_string()))? {
                     // The coordinator stops the run (a robot died, say) while its agents wait
                     // for a downlink that will not come: they leave at once.
+                    // (Acks read here advance the record window as between steps.)
                     let mut ctl = ControlIn { codec, inbox, seq: seq_ctl, coordinator: admitted, skipped };
-                    while let Some(c) = ctl.next(link)? {
-                        if let Control::Stop { ok, reason } = c {
-                            return Err(Stop::Told { ok, reason });
-                        }
-                    }
+                    ctl.between_steps(link, acked)?;
                     return Ok(None);
                 }
                 let fault = |what: String| Stop::Peer(PeerFault::Protocol { role: Role::Coordinator, what });
@@ -678,6 +672,24 @@ struct ControlIn<'a> {
 }
 
 impl ControlIn<'_> {
+    /// Handles the control frames waiting during a lock-step run: acks advance the record
+    /// window (`acked`), a stop ends the run.
+    fn between_steps(&mut self, link: &mut (impl AgentLink + ?Sized), acked: &mut u64) -> Result<(), Stop> {
+        while let Some(c) = self.next(link)? {
+            match c {
+                Control::Ack { step } => *acked = (*acked).max(step),
+                Control::Stop { ok, reason } => return Err(Stop::Told { ok, reason }),
+                Control::Start { .. }
+                | Control::Refused { .. }
+                | Control::Epoch { .. }
+                | Control::Halt { .. }
+                | Control::End { .. }
+                | Control::Steer { .. } => {}
+            }
+        }
+        Ok(())
+    }
+
     /// Reads one control frame if there is one; `Ok(None)` when nothing (valid) is waiting.
     /// Frames that do not verify are logged and dropped: an intruder cannot stop the run.
     fn next(&mut self, link: &mut (impl AgentLink + ?Sized)) -> Result<Option<Control>, Stop> {
