@@ -313,16 +313,21 @@ impl<'a> Agent<'a> {
         }
     }
 
-    /// Reads one control frame if there is one; `Ok(None)` when nothing (valid) is waiting.
-    fn next_control(&mut self, link: &mut dyn AgentLink) -> Result<Option<Control>, Stop> {
-        let mut ctl = ControlIn {
+    /// The control channel's reader, with the record window it advances.
+    fn control_in(&mut self) -> (ControlIn<'_>, &mut u64) {
+        let ctl = ControlIn {
             codec: &self.codec,
             inbox: &mut self.inbox,
             seq: &mut self.seq_ctl,
             coordinator: self.coordinator.instance,
             skipped: &mut self.report.skipped,
         };
-        ctl.next(link)
+        (ctl, &mut self.acked)
+    }
+
+    /// Reads one control frame if there is one; `Ok(None)` when nothing (valid) is waiting.
+    fn next_control(&mut self, link: &mut dyn AgentLink) -> Result<Option<Control>, Stop> {
+        self.control_in().0.next(link)
     }
 
     /// Sends the hello every [`HELLO_EVERY`] until the coordinator starts the run (admitting
@@ -387,14 +392,7 @@ impl<'a> Agent<'a> {
     /// Handles the control frames waiting between steps: acks advance the window, a stop ends
     /// the run.
     fn poll_control(&mut self, link: &mut dyn AgentLink) -> Result<(), Stop> {
-        let acked = &mut self.acked;
-        let mut ctl = ControlIn {
-            codec: &self.codec,
-            inbox: &mut self.inbox,
-            seq: &mut self.seq_ctl,
-            coordinator: self.coordinator.instance,
-            skipped: &mut self.report.skipped,
-        };
+        let (mut ctl, acked) = self.control_in();
         ctl.between_steps(link, acked)
     }
 
