@@ -14,7 +14,7 @@ use std::time::{Duration, Instant};
 
 use formation_tests::{
     assert_same_as_formation_run, centroid, ch7_case2_with, config, csv_rows, finish, formation_bin,
-    long_scenario, make_certs, processes_with, repo, run_to, serial, summary, unique, PENALTY_BAND,
+    long_scenario, make_certs, processes_with, repo, run_to, serial, summary, unique, Certs, PENALTY_BAND,
     REALTIME_AGREE,
 };
 
@@ -85,6 +85,16 @@ fn namespaces_left(prefix: &str) -> Vec<String> {
         .collect()
 }
 
+/// The launcher's mutual-TLS flags for the team's certificate.
+fn tls_args(certs: &Certs) -> String {
+    format!(
+        "--tls-ca {} --tls-cert {} --tls-key {}",
+        certs.ca.display(),
+        certs.cert.display(),
+        certs.key.display()
+    )
+}
+
 fn launch_line(scenario: &Path, method: &str, out: &Path, run: &str, extra: &str) -> String {
     format!(
         "exec \"$FORMATION\" launch {} --method {method} --transport zenoh --hosts \"$FORMATION_HOSTS\" --out {} --run {run} -q {extra}",
@@ -101,12 +111,7 @@ fn ch7_case2_across_namespaces_equals_formation_run_under_every_method() {
     let _s = serial();
     let work = work();
     let certs = make_certs(work.path(), &["169.254.100.1"]);
-    let tls = format!(
-        "--tls-ca {} --tls-cert {} --tls-key {}",
-        certs.ca.display(),
-        certs.cert.display(),
-        certs.key.display()
-    );
+    let tls = tls_args(&certs);
     let s = config("ch7-case2.toml");
     for method in ["lagrange", "penalty", "projection"] {
         let prefix = format!("fe{}{}", &method[..1], std::process::id() % 10_000);
@@ -139,12 +144,7 @@ fn a_realtime_run_across_namespaces_agrees_with_the_sampled_model() {
     let _s = serial();
     let work = work();
     let certs = make_certs(work.path(), &["169.254.100.1"]);
-    let tls = format!(
-        "--clock realtime --tls-ca {} --tls-cert {} --tls-key {}",
-        certs.ca.display(),
-        certs.cert.display(),
-        certs.key.display()
-    );
+    let tls = format!("--clock realtime {}", tls_args(&certs));
     let s = ch7_case2_with(work.path(), "agree", None, REALTIME_AGREE);
     let sampled = work.path().join("sampled");
     let (st, _, err) = run_to(
