@@ -45,7 +45,7 @@ bare_zenoh() {
   done
   for p in "${pids[@]}"; do wait "$p"; done
   wait "$router" || true
-  sed -n 's/.*round_us=\([0-9.]*\).*/\1/p' "$res" | sort -g | tail -1
+  printf '%.1f\n' "$(sed -n 's/.*round_us=\([0-9.]*\).*/\1/p' "$res" | sort -g | tail -1)"
 }
 
 ratio() { python3 -c "print(f'{$1 / $2:.2f}')"; }

@@ -7,10 +7,11 @@
 //! ```
 //!
 //! The same shape as a Method II run: one router process (the coordinator's place, which routes
-//! and does no stage work) and N peers connected to it, each publishing one 128-byte payload per
+//! and does no stage work) and N peers, clients of it as the agents are, each publishing one 128-byte payload per
 //! round on `bench/<run>/up/<i>` (reliable, blocking congestion control, express: what the
 //! transport uses) and waiting for that round from every other peer. Nothing else: no frames, no
-//! MAC, no records, no liveness. A peer waits until every peer is subscribed (liveliness
+//! MAC, no records, no liveness; it waits as the runtime does by default (`--polls`: polls with
+//! `sched_yield`, then blocks). A peer waits until every peer is subscribed (liveliness
 //! tokens), runs `--warmup` rounds, then times R rounds and prints
 //! `RESULT index=I rounds=R seconds=S round_us=U`. The router runs until every peer's token has
 //! come and gone. Plain TCP only (a benchmark on this machine's own addresses).
@@ -19,16 +20,30 @@ use std::collections::HashSet;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
+use formation_runtime::ids::Role;
+use formation_runtime::WaitStrategy;
+use formation_zenoh::ZenohOptions;
+use zenoh::handlers::FifoChannelHandler;
+use zenoh::pubsub::Subscriber;
 use zenoh::qos::CongestionControl;
-use zenoh::sample::SampleKind;
+use zenoh::sample::{Sample, SampleKind};
 use zenoh::Wait;
 
 const USAGE: &str = "\
 usage: zenoh-round router --listen ENDPOINT [--run ID]
-       zenoh-round peer --connect ENDPOINT --index I --peers N --rounds R [--warmup W] [--run ID]
+       zenoh-round peer --connect ENDPOINT --index I --peers N --rounds R [--warmup W] [--polls P] [--run ID]
 
   ENDPOINT is tcp/ADDR:PORT. Every process of one measurement gets the same --run.
+  A peer polls its subscriber P times (sched_yield between) before it blocks; the default is the
+  runtime's default wait strategy (20), 0 blocks at once.
 ";
+
+/// Empty polls (each followed by `sched_yield`) before a peer blocks on its subscriber: the
+/// runtime's default wait strategy (`WaitStrategy::DEFAULT`), so that both wait alike.
+const RUNTIME_POLLS: u32 = match WaitStrategy::DEFAULT {
+    WaitStrategy::PollThenBlock { polls, .. } => polls,
+    _ => 0,
+};
 
 /// The payload: as long as the runtime's stage frame (wire::MAX_SMALL_FRAME).
 const PAYLOAD: usize = 128;
@@ -40,6 +55,7 @@ struct Args {
     peers: u32,
     rounds: u64,
     warmup: u64,
+    polls: u32,
     run: String,
 }
 
@@ -57,6 +73,7 @@ fn parse() -> Result<Args, String> {
         peers: 0,
         rounds: 0,
         warmup: 200,
+        polls: RUNTIME_POLLS,
         run: "round".into(),
     };
     while let Some(flag) = it.next() {
@@ -68,6 +85,7 @@ fn parse() -> Result<Args, String> {
             "--peers" => a.peers = num(&v)? as u32,
             "--rounds" => a.rounds = num(&v)?,
             "--warmup" => a.warmup = num(&v)?,
+            "--polls" => a.polls = num(&v)? as u32,
             "--run" => a.run = v,
             _ => return Err(format!("unknown option {flag}\n{USAGE}")),
         }
@@ -78,18 +96,18 @@ fn parse() -> Result<Args, String> {
     Ok(a)
 }
 
-fn config(a: &Args) -> zenoh::Result<zenoh::Config> {
-    let mut c = zenoh::Config::default();
-    let list = format!("[\"{}\"]", a.endpoint);
-    c.insert_json5("mode", if a.router { "\"router\"" } else { "\"peer\"" })?;
-    c.insert_json5("listen/endpoints", if a.router { &list } else { "[]" })?;
-    if !a.router {
-        c.insert_json5("connect/endpoints", &list)?;
-    }
-    c.insert_json5("scouting/multicast/enabled", "false")?;
-    c.insert_json5("scouting/gossip/enabled", "false")?;
-    c.insert_json5("connect/retry/period_init_ms", "100")?;
-    Ok(c)
+/// The runtime's own configuration of the role (formation-zenoh's defaults: router and
+/// clients, scouting off, its lease and keep-alives, connection retries), so that the bare round
+/// and the runtime's differ only in what the runtime adds.
+fn config(a: &Args) -> Result<zenoh::Config, Box<dyn std::error::Error + Send + Sync>> {
+    let options = ZenohOptions {
+        listen: if a.router { vec![a.endpoint.clone()] } else { Vec::new() },
+        connect: if a.router { Vec::new() } else { vec![a.endpoint.clone()] },
+        plain_tcp: true,
+        ..ZenohOptions::default()
+    };
+    let role = if a.router { Role::Coordinator } else { Role::Agent(a.index) };
+    Ok(options.config(role)?)
 }
 
 fn router(a: &Args) -> zenoh::Result<()> {
@@ -150,9 +168,12 @@ fn peer(a: &Args) -> zenoh::Result<()> {
         payload[8..12].copy_from_slice(&a.index.to_le_bytes());
         publisher.put(&payload[..]).wait()?;
         while have.get(&round).copied().unwrap_or(0) < others {
-            let sm = sub
-                .recv_timeout(Duration::from_secs(10))?
-                .ok_or_else(|| format!("round {round}: nothing for 10 s"))?;
+            let sm = match poll(&sub, a.polls)? {
+                Some(sm) => sm,
+                None => sub
+                    .recv_timeout(Duration::from_secs(10))?
+                    .ok_or_else(|| format!("round {round}: nothing for 10 s"))?,
+            };
             let b = sm.payload().to_bytes();
             if b.len() >= 12 && b[8..12] != a.index.to_le_bytes() {
                 let r = u64::from_le_bytes(b[..8].try_into().expect("8 bytes"));
@@ -171,6 +192,17 @@ fn peer(a: &Args) -> zenoh::Result<()> {
     // Stay until every peer is done with its last round (they read our payloads).
     std::thread::sleep(Duration::from_millis(300));
     s.close().wait()
+}
+
+/// Up to `polls` non-blocking reads, yielding the core after each empty one.
+fn poll(sub: &Subscriber<FifoChannelHandler<Sample>>, polls: u32) -> zenoh::Result<Option<Sample>> {
+    for _ in 0..polls {
+        if let Some(sm) = sub.try_recv()? {
+            return Ok(Some(sm));
+        }
+        std::thread::yield_now();
+    }
+    Ok(None)
 }
 
 fn main() -> ExitCode {
