@@ -44,6 +44,16 @@ const REPORT_GRACE: Duration = Duration::from_millis(100);
 /// before the coordinator's endpoints go away (it leaves as soon as every agent has).
 const LINGER: Duration = Duration::from_secs(2);
 
+/// The fault to blame among the agents' reports `(reporter, step, fault)`: a robot that stopped
+/// because its neighbour did reports that neighbour, which may itself have stopped for a third,
+/// so the root is a robot named that reported nothing; else the first that names a robot.
+fn root_fault(faults: &[(usize, u64, PeerFault)]) -> Option<&PeerFault> {
+    let named = |f: &PeerFault| f.role().and_then(Role::robot);
+    let reported = |r: usize| faults.iter().any(|&(who, _, _)| who == r);
+    let naming = || faults.iter().map(|(_, _, f)| f).filter(|f| named(f).is_some());
+    naming().find(|f| named(f).is_some_and(|r| !reported(r))).or_else(|| naming().next())
+}
+
 /// How the run ended, for the summary and the exit status.
 #[derive(Debug)]
 enum End {
@@ -624,6 +634,14 @@ impl<'s, 'b> Coordinator<'s, 'b> {
                 silent: waited,
             },
         };
+        self.judge(link, own, false)
+    }
+
+    /// Who is at fault, `own` being what this coordinator saw: a dead process first, then the
+    /// robot the agents' reports name, then `own`. Reports get REPORT_GRACE to arrive: all of
+    /// it when `gather` (a report ended the run, and the others' tell whom it names), else
+    /// until the first.
+    fn judge(&mut self, link: &mut dyn CoordinatorLink, own: PeerFault, gather: bool) -> End {
         // A dead agent may have said why before it exited, and agents that stop for a peer say
         // so: give their reports REPORT_GRACE to arrive (a status frame wakes this wait).
         let until = Clock::now() + REPORT_GRACE;
@@ -631,7 +649,7 @@ impl<'s, 'b> Coordinator<'s, 'b> {
             if let Err(end) = self.drain_status(link) {
                 return end;
             }
-            if !self.faults.is_empty() || Clock::now() >= until {
+            if (!gather && !self.faults.is_empty()) || Clock::now() >= until {
                 break;
             }
             let _ = link.wait(until);
@@ -655,9 +673,7 @@ impl<'s, 'b> Coordinator<'s, 'b> {
             return self
                 .lost(Some(r), &PeerFault::Gone { role: Role::Agent(r as u32), evidence: Evidence::Dead });
         }
-        if let Some((_, _, f)) =
-            self.faults.iter().find(|(_, _, f)| matches!(f.role(), Some(Role::Agent(_)))).cloned()
-        {
+        if let Some(f) = root_fault(&self.faults).cloned() {
             return self.lost(f.role().and_then(Role::robot), &f);
         }
         if let Some(r) = vanished {
@@ -855,6 +871,12 @@ impl<'s, 'b> Coordinator<'s, 'b> {
             if self.book.complete() && self.reports.iter().all(Option::is_some) {
                 break;
             }
+            // An agent stopped for a peer and said so: the run cannot go on. End now rather than
+            // at this coordinator's own deadline (COORDINATOR_GRACE later, under Method II).
+            if let Some((_, _, f)) = self.faults.first().cloned() {
+                self.drain_records(link, traj)?;
+                return Err(self.judge(link, f, true));
+            }
             // Robots whose next record (or final report) is awaited, each with its own deadline.
             let next = self.book.next;
             let awaited: Vec<usize> = (0..n)
@@ -890,5 +912,30 @@ impl<'s, 'b> Coordinator<'s, 'b> {
             self.note_wait(waited);
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn stuck(r: u32) -> PeerFault {
+        PeerFault::Stuck { role: Role::Agent(r), silent: Duration::from_secs(2) }
+    }
+
+    #[test]
+    fn the_root_of_a_chain_of_reports_is_the_robot_that_reported_nothing() {
+        // A (0) stopped for C (2), C for B (1): B is the one stuck, in either order of arrival.
+        let chain = [(0, 7, stuck(2)), (2, 7, stuck(1))];
+        assert_eq!(root_fault(&chain), Some(&stuck(1)));
+        let reversed = [(2, 7, stuck(1)), (0, 7, stuck(2))];
+        assert_eq!(root_fault(&reversed), Some(&stuck(1)));
+        // Two robots blaming each other (both reported): the first report that names one.
+        let mutual = [(0, 7, stuck(1)), (1, 7, stuck(0))];
+        assert_eq!(root_fault(&mutual), Some(&stuck(1)));
+        // A report naming the coordinator names no robot.
+        let coord = [(0, 7, PeerFault::Stuck { role: Role::Coordinator, silent: Duration::from_secs(2) })];
+        assert_eq!(root_fault(&coord), None);
+        assert_eq!(root_fault(&[]), None);
     }
 }
