@@ -36,6 +36,9 @@ pub enum BarrierSetupError {
     /// Opening the topic failed.
     #[error(transparent)]
     Open(#[from] OpenError),
+    /// The hub's receive loop over the leaves' uplinks could not be made.
+    #[error("fan-in over the uplinks: {0}")]
+    FanIn(String),
 }
 
 /// Errors of a barrier round.

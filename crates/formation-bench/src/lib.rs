@@ -4,5 +4,7 @@
 //! scripts/bench-scaling.sh).
 
 pub mod barrier;
+pub mod star;
 
 pub use barrier::{Barrier, BarrierError, BarrierMsg, BarrierSetupError};
+pub use star::{StarHub, StarLeaf};

@@ -1,13 +1,16 @@
-//! `ipc-barrier`: all-to-all barrier benchmark over iceoryx2.
+//! `ipc-barrier`: lock-step barrier benchmark over iceoryx2, all-to-all or star.
 //!
 //! ```text
-//! ipc-barrier --procs N --rounds R [--wait STRATEGY] [options]
+//! ipc-barrier --procs N --rounds R [--shape all|star] [--wait STRATEGY] [options]
 //! ```
 //!
-//! The launcher spawns N child processes of itself (`--child I`), each an agent of a fresh run,
-//! that perform R rounds of an all-to-all barrier: every agent publishes
-//! `BarrierMsg { round, sender, data }` and waits until it has the same round from every other
-//! agent. The launcher waits on all children (killing them if one fails and the rest do not
+//! The launcher spawns N child processes of itself (`--child I`), each a process of a fresh run,
+//! that perform R rounds of a barrier. All-to-all (the default): every agent publishes
+//! `BarrierMsg { round, sender, data }` on one shared topic and waits until it has the same round
+//! from every other agent. Star (`--shape star`): child 0 is the hub, the others are N − 1
+//! leaves; every leaf publishes on its own uplink and waits for the hub's answer on its own
+//! downlink, the hub waits for every uplink of the round, then answers each leaf
+//! (formation_bench::star). The launcher waits on all children (killing them if one fails and the rest do not
 //! exit within the grace period), removes stale resources of dead children, and prints the
 //! barrier rate in rounds per second (the slowest agent's).
 //!
@@ -19,7 +22,7 @@ use std::process::{Child, Command, ExitCode, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use formation_bench::{Barrier, BarrierError, BarrierSetupError};
+use formation_bench::{Barrier, BarrierError, BarrierSetupError, StarHub, StarLeaf};
 use formation_ipc::wait::parse_duration;
 use formation_ipc::{Limits, Liveness, Participant, RecvError, Role, RunId, TopicOptions, WaitStrategy};
 
@@ -28,6 +31,8 @@ usage: ipc-barrier --procs N --rounds R [--wait STRATEGY] [options]
 
   --procs N              number of agent processes (>= 2)
   --rounds R             barrier rounds
+  --shape SHAPE          all (one shared topic, all-to-all) | star (child 0 the hub, N - 1 leaves,
+                         per-leaf uplink and downlink)   (default: all)
   --wait STRATEGY        spin[:SPINS] | yield[:POLLS] | ptb[:POLLS[:BLOCK]] | block   (default: ptb)
   --run ID               run id (default: generated)
   --round-timeout D      per-round deadline, e.g. 5s (default 5s)
@@ -43,9 +48,19 @@ usage: ipc-barrier --procs N --rounds R [--wait STRATEGY] [options]
   --child I              (internal) run as agent I
 ";
 
+/// The barrier's communication pattern.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Shape {
+    /// One shared topic, every agent reads every other.
+    All,
+    /// A hub and leaves over per-leaf topics.
+    Star,
+}
+
 #[derive(Debug, Clone)]
 struct Args {
     procs: u32,
+    shape: Shape,
     rounds: u64,
     wait: WaitStrategy,
     run: Option<RunId>,
@@ -65,6 +80,7 @@ struct Args {
 fn parse_args() -> Result<Args, String> {
     let mut a = Args {
         procs: 0,
+        shape: Shape::All,
         rounds: 0,
         wait: WaitStrategy::default(),
         run: None,
@@ -86,6 +102,13 @@ fn parse_args() -> Result<Args, String> {
         let dur = |v: String| parse_duration(&v).map_err(|e| e.to_string());
         match flag.as_str() {
             "--procs" => a.procs = val()?.parse().map_err(|e| format!("--procs: {e}"))?,
+            "--shape" => {
+                a.shape = match val()?.as_str() {
+                    "all" => Shape::All,
+                    "star" => Shape::Star,
+                    other => return Err(format!("--shape: {other:?} is neither all nor star")),
+                }
+            }
             "--rounds" => a.rounds = val()?.parse().map_err(|e| format!("--rounds: {e}"))?,
             "--wait" => a.wait = val()?.parse().map_err(|e| format!("--wait: {e}"))?,
             "--run" => a.run = Some(val()?.parse().map_err(|e| format!("--run: {e}"))?),
@@ -228,6 +251,9 @@ fn child_main(args: &Args, me: u32) -> u8 {
         out(format_args!("RESULT agent={me} status=setup-error msg=\"--child needs --run\""));
         return code::SETUP;
     };
+    if args.shape == Shape::Star {
+        return star_child(args, &run, me);
+    }
     let parent = std::os::unix::process::parent_id();
     let participant = match Participant::join(&run, Role::Agent(me)) {
         Ok(p) => p,
@@ -245,7 +271,7 @@ fn child_main(args: &Args, me: u32) -> u8 {
             out(format_args!("RESULT agent={me} status=setup-error msg=\"{e}\""));
             return match e {
                 BarrierSetupError::BadRole { .. } => code::SETUP,
-                BarrierSetupError::Open(_) => code::IPC,
+                BarrierSetupError::Open(_) | BarrierSetupError::FanIn(_) => code::IPC,
             };
         }
     };
@@ -312,6 +338,94 @@ fn child_main(args: &Args, me: u32) -> u8 {
     code::OK
 }
 
+/// Runs child `me` of a star: 0 the hub, the others leaf `me - 1`.
+fn star_child(args: &Args, run: &RunId, me: u32) -> u8 {
+    let leaves = args.procs - 1;
+    let role = if me == 0 { Role::Coordinator } else { Role::Agent(me - 1) };
+    let parent = std::os::unix::process::parent_id();
+    // The hub holds 2 (N - 1) services of about a dozen descriptors each.
+    let _ = formation_runtime::rlimit::raise_nofile();
+    let participant = match Participant::join(run, role) {
+        Ok(p) => p,
+        Err(e) => {
+            out(format_args!("RESULT agent={me} status=setup-error msg=\"{e}\""));
+            return code::SETUP;
+        }
+    };
+    let mut options = TopicOptions::new(Limits::for_ports(1, 1)).wait(args.wait);
+    options.liveness_interval = args.liveness;
+    options.notify = args.notify;
+    enum End {
+        Hub(StarHub),
+        Leaf(StarLeaf),
+    }
+    let end = if me == 0 {
+        StarHub::new(&participant, leaves, options).map(End::Hub)
+    } else {
+        StarLeaf::new(&participant, leaves, options).map(End::Leaf)
+    };
+    let mut end = match end {
+        Ok(e) => e,
+        Err(e) => {
+            out(format_args!("RESULT agent={me} status=setup-error msg=\"{e}\""));
+            return code::IPC;
+        }
+    };
+    let ready_by = Instant::now() + args.startup_timeout;
+    let ready = match &mut end {
+        End::Hub(h) => h.wait_ready(ready_by),
+        End::Leaf(l) => l.wait_ready(ready_by),
+    };
+    if let Err(e) = ready {
+        return report_error(me, 0, &e);
+    }
+    out(format_args!("READY agent={me} pid={}", std::process::id()));
+    let start = Instant::now();
+    let cpu_start = cpu_secs().unwrap_or(0.0);
+    for round in 0..args.rounds {
+        if args.work_iters > 0 {
+            work(args.work_iters, round ^ u64::from(me));
+        }
+        if round % 64 == 0 && std::os::unix::process::parent_id() != parent {
+            out(format_args!("RESULT agent={me} status=orphaned round={round}"));
+            return code::ORPHANED;
+        }
+        // A leaf is ready once the hub opened its topics; the hub is ready once every leaf
+        // opened its own, which may take the whole startup: round 0 gets that time too.
+        let slack = if round == 0 { args.startup_timeout } else { Duration::ZERO };
+        let deadline = Instant::now() + args.round_timeout + slack;
+        let r = match &mut end {
+            End::Hub(h) => h.step(deadline).and_then(|ups| {
+                match ups.iter().enumerate().find(|(i, m)| {
+                    m.is_none_or(|m| m.data != expected_data(round, *i as u32))
+                }) {
+                    None => Ok(()),
+                    Some((i, m)) => Err(BarrierError::Protocol {
+                        round,
+                        what: "a leaf's uplink with other data",
+                        msg: m.unwrap_or(formation_bench::BarrierMsg { round, sender: i as u32, data: [0.0; 4] }),
+                    }),
+                }
+            }),
+            End::Leaf(l) => l.step(expected_data(round, me - 1), deadline).map(|_| ()),
+        };
+        if let Err(e) = r {
+            return report_error(me, round, &e);
+        }
+    }
+    let secs = start.elapsed().as_secs_f64();
+    let cpu = cpu_secs().map_or(0.0, |c| c - cpu_start);
+    let fds = open_fds().map_or_else(|| "?".to_owned(), |n| n.to_string());
+    out(format_args!(
+        "RESULT agent={me} status=ok rounds={} secs={secs:.6} rps={:.1} cpu={cpu:.6} fds={fds}",
+        args.rounds,
+        args.rounds as f64 / secs
+    ));
+    drop(end);
+    drop(participant);
+    code::OK
+}
+
 fn report_error(me: u32, round: u64, e: &BarrierError) -> u8 {
     match e {
         BarrierError::Recv(RecvError::PeerDead { name, evidence }) => {
@@ -362,6 +476,12 @@ fn child_args(args: &Args, run: &RunId, i: u32) -> Vec<String> {
         run.to_string(),
         "--procs".to_owned(),
         args.procs.to_string(),
+        "--shape".to_owned(),
+        match args.shape {
+            Shape::All => "all",
+            Shape::Star => "star",
+        }
+        .to_owned(),
         "--rounds".to_owned(),
         args.rounds.to_string(),
         "--wait".to_owned(),
