@@ -89,7 +89,11 @@ impl core::fmt::Debug for StarHub {
 impl StarHub {
     /// Opens the hub's end of every leaf's uplink and downlink; the participant must be the
     /// coordinator.
-    pub fn new(participant: &Participant, leaves: u32, base: TopicOptions) -> Result<Self, BarrierSetupError> {
+    pub fn new(
+        participant: &Participant,
+        leaves: u32,
+        base: TopicOptions,
+    ) -> Result<Self, BarrierSetupError> {
         if participant.role() != Role::Coordinator || leaves == 0 {
             return Err(BarrierSetupError::BadRole { role: participant.role(), agents: leaves });
         }
@@ -164,7 +168,11 @@ pub struct StarLeaf {
 impl StarLeaf {
     /// Opens leaf `i`'s uplink and downlink; the participant must be `Role::Agent(i)` with
     /// `i < leaves`.
-    pub fn new(participant: &Participant, leaves: u32, base: TopicOptions) -> Result<Self, BarrierSetupError> {
+    pub fn new(
+        participant: &Participant,
+        leaves: u32,
+        base: TopicOptions,
+    ) -> Result<Self, BarrierSetupError> {
         let me = match participant.role() {
             Role::Agent(i) if i < leaves => i,
             role => return Err(BarrierSetupError::BadRole { role, agents: leaves }),
@@ -197,7 +205,10 @@ impl StarLeaf {
                 awaited: vec![self.down.topic().to_owned()],
             }));
         };
-        if msg.sender != HUB || msg.round != round || msg.data != answer(round, self.me, sender_sum(self.leaves)) {
+        if msg.sender != HUB
+            || msg.round != round
+            || msg.data != answer(round, self.me, sender_sum(self.leaves))
+        {
             return Err(BarrierError::Protocol { round, what: "a wrong answer of the hub", msg });
         }
         self.round += 1;

@@ -345,8 +345,10 @@ fn star_child(args: &Args, run: &RunId, me: u32) -> u8 {
     let parent = std::os::unix::process::parent_id();
     // The hub holds 2 (N - 1) services of about a dozen descriptors each.
     let _ = formation_runtime::rlimit::raise_nofile();
+    // Full liveness listings as seldom as the runtime's (each reads every node of the run).
+    let full = formation_ipc::transport::full_liveness_interval(args.procs as usize);
     let participant = match Participant::join(run, role) {
-        Ok(p) => p,
+        Ok(p) => p.with_full_liveness_interval(full),
         Err(e) => {
             out(format_args!("RESULT agent={me} status=setup-error msg=\"{e}\""));
             return code::SETUP;
@@ -380,9 +382,15 @@ fn star_child(args: &Args, run: &RunId, me: u32) -> u8 {
         return report_error(me, 0, &e);
     }
     out(format_args!("READY agent={me} pid={}", std::process::id()));
-    let start = Instant::now();
-    let cpu_start = cpu_secs().unwrap_or(0.0);
+    // The clock starts once round 0 is done: before it, a leaf waits for the slowest one to
+    // open its topics, which is startup, not a round.
+    let mut start = Instant::now();
+    let mut cpu_start = cpu_secs().unwrap_or(0.0);
     for round in 0..args.rounds {
+        if round == 1 {
+            start = Instant::now();
+            cpu_start = cpu_secs().unwrap_or(0.0);
+        }
         if args.work_iters > 0 {
             work(args.work_iters, round ^ u64::from(me));
         }
@@ -396,14 +404,20 @@ fn star_child(args: &Args, run: &RunId, me: u32) -> u8 {
         let deadline = Instant::now() + args.round_timeout + slack;
         let r = match &mut end {
             End::Hub(h) => h.step(deadline).and_then(|ups| {
-                match ups.iter().enumerate().find(|(i, m)| {
-                    m.is_none_or(|m| m.data != expected_data(round, *i as u32))
-                }) {
+                match ups
+                    .iter()
+                    .enumerate()
+                    .find(|(i, m)| m.is_none_or(|m| m.data != expected_data(round, *i as u32)))
+                {
                     None => Ok(()),
                     Some((i, m)) => Err(BarrierError::Protocol {
                         round,
                         what: "a leaf's uplink with other data",
-                        msg: m.unwrap_or(formation_bench::BarrierMsg { round, sender: i as u32, data: [0.0; 4] }),
+                        msg: m.unwrap_or(formation_bench::BarrierMsg {
+                            round,
+                            sender: i as u32,
+                            data: [0.0; 4],
+                        }),
                     }),
                 }
             }),
@@ -416,10 +430,10 @@ fn star_child(args: &Args, run: &RunId, me: u32) -> u8 {
     let secs = start.elapsed().as_secs_f64();
     let cpu = cpu_secs().map_or(0.0, |c| c - cpu_start);
     let fds = open_fds().map_or_else(|| "?".to_owned(), |n| n.to_string());
+    let timed = args.rounds.saturating_sub(1).max(1);
     out(format_args!(
-        "RESULT agent={me} status=ok rounds={} secs={secs:.6} rps={:.1} cpu={cpu:.6} fds={fds}",
-        args.rounds,
-        args.rounds as f64 / secs
+        "RESULT agent={me} status=ok rounds={timed} secs={secs:.6} rps={:.1} cpu={cpu:.6} fds={fds}",
+        timed as f64 / secs
     ));
     drop(end);
     drop(participant);
