@@ -147,20 +147,27 @@ impl<'a> Waits<'a> {
         Ok(Self { me, waitset, attached, liveness })
     }
 
-    fn wait(&mut self, until: Instant) -> Result<(), TransportError> {
+    fn wait(&mut self, until: Instant) -> Result<bool, TransportError> {
         let timeout = until.saturating_duration_since(Instant::now());
         if timeout.is_zero() {
-            return Ok(());
+            return Ok(false);
         }
+        self.process(timeout)
+    }
+
+    /// Waits at most `timeout` (zero: only looks) and consumes the notifications of every
+    /// listener that has one, or the wait set would wake at once again; true if one had. A
+    /// notifier-dead event wakes the waiter too; the runtime's next liveness check then sees who
+    /// died.
+    fn process(&mut self, timeout: Duration) -> Result<bool, TransportError> {
         let attached = &self.attached;
+        let mut woken = false;
         self.waitset
             .wait_and_process_once_with_timeout(
                 |id| {
-                    // Consume the notifications of what woke us, or the wait set wakes at once
-                    // again. A notifier-dead event wakes the waiter too; the runtime's next
-                    // liveness check then sees who died.
                     for (guard, listener) in attached {
                         if id.has_event_from(guard) {
+                            woken = true;
                             let _ = listener.try_wait(|_| {});
                         }
                     }
@@ -168,8 +175,8 @@ impl<'a> Waits<'a> {
                 },
                 timeout,
             )
-            .map(|_| ())
-            .map_err(|e| TransportError::Receive { channel: "wait set".into(), reason: format!("{e:?}") })
+            .map_err(|e| TransportError::Receive { channel: "wait set".into(), reason: format!("{e:?}") })?;
+        Ok(woken)
     }
 
     fn check(&mut self, peers: &[Peer]) -> Result<(), PeerGone> {
@@ -202,8 +209,11 @@ impl Link for IpcAgent<'_> {
     fn me(&self) -> Member {
         self.waits.me
     }
-    fn wait(&mut self, until: Instant) -> Result<(), TransportError> {
+    fn wait(&mut self, until: Instant) -> Result<bool, TransportError> {
         self.waits.wait(until)
+    }
+    fn take_wakeups(&mut self) -> Result<bool, TransportError> {
+        self.waits.process(Duration::ZERO)
     }
     fn check_peers(&mut self, peers: &[Peer]) -> Result<(), PeerGone> {
         self.waits.check(peers)
@@ -255,8 +265,11 @@ impl Link for IpcCoordinator<'_> {
     fn me(&self) -> Member {
         self.waits.me
     }
-    fn wait(&mut self, until: Instant) -> Result<(), TransportError> {
+    fn wait(&mut self, until: Instant) -> Result<bool, TransportError> {
         self.waits.wait(until)
+    }
+    fn take_wakeups(&mut self) -> Result<bool, TransportError> {
+        self.waits.process(Duration::ZERO)
     }
     fn check_peers(&mut self, peers: &[Peer]) -> Result<(), PeerGone> {
         self.waits.check(peers)

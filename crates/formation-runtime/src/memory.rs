@@ -126,16 +126,18 @@ impl Link for MemoryLink {
         self.me
     }
 
-    fn wait(&mut self, until: Instant) -> Result<(), TransportError> {
+    fn wait(&mut self, until: Instant) -> Result<bool, TransportError> {
         let hub = self.t.lock();
         let ready = self.inputs.iter().any(|ch| {
             hub.queues.get(&(self.run.clone(), ch.clone(), self.me)).is_some_and(|q| !q.is_empty())
         });
-        if !ready {
-            let left = until.saturating_duration_since(Instant::now());
-            let _ = self.t.hub.1.wait_timeout(hub, left).unwrap_or_else(|p| p.into_inner());
+        if ready {
+            return Ok(true);
         }
-        Ok(())
+        let left = until.saturating_duration_since(Instant::now());
+        let (hub, timeout) = self.t.hub.1.wait_timeout(hub, left).unwrap_or_else(|p| p.into_inner());
+        drop(hub);
+        Ok(!timeout.timed_out())
     }
 
     fn check_peers(&mut self, peers: &[Peer]) -> Result<(), PeerGone> {
@@ -181,7 +183,7 @@ impl Link for MemoryAgent {
     fn me(&self) -> Member {
         self.link.me()
     }
-    fn wait(&mut self, until: Instant) -> Result<(), TransportError> {
+    fn wait(&mut self, until: Instant) -> Result<bool, TransportError> {
         self.link.wait(until)
     }
     fn check_peers(&mut self, peers: &[Peer]) -> Result<(), PeerGone> {
@@ -228,7 +230,7 @@ impl Link for MemoryCoordinator {
     fn me(&self) -> Member {
         self.link.me()
     }
-    fn wait(&mut self, until: Instant) -> Result<(), TransportError> {
+    fn wait(&mut self, until: Instant) -> Result<bool, TransportError> {
         self.link.wait(until)
     }
     fn check_peers(&mut self, peers: &[Peer]) -> Result<(), PeerGone> {

@@ -152,8 +152,18 @@ pub trait Link {
 
     /// Blocks until a frame may have arrived on one of this process's inputs (of those that
     /// wake, see the channel table), `until` passes, or a signal interrupts the wait; may return
-    /// early. Never blocks past `until`.
-    fn wait(&mut self, until: Instant) -> Result<(), TransportError>;
+    /// early. Never blocks past `until`. True when a wake-up ended it (rather than `until` or a
+    /// signal).
+    fn wait(&mut self, until: Instant) -> Result<bool, TransportError>;
+
+    /// Consumes, without blocking, the wake-ups already pending on this process's inputs; true
+    /// if there were any. A wake-up is pending after a frame was taken by polling before the
+    /// process blocked: consuming it first keeps [`Link::wait`] from ending at once for a frame
+    /// already read. A transport whose waits never end for frames already taken keeps the
+    /// default (none pending).
+    fn take_wakeups(&mut self) -> Result<bool, TransportError> {
+        Ok(false)
+    }
 
     /// Fails with the first of `peers` whose process is gone. A peer given by role only is gone
     /// when it was seen and no process holds its role any more, or the transport saw it die;

@@ -194,17 +194,31 @@ pub enum Idle {
     Block(Duration),
 }
 
+/// Longest a poll phase of [`WaitStrategy::PollThenBlock`] lasts, whatever its count of polls:
+/// a yield that hands the core to another busy process (a compiler beside the run) lasts that
+/// process's scheduler slice, so counted yields alone can poll for tens of milliseconds while
+/// a blocked process would have been woken at once. On an idle machine the default 20 polls take
+/// about 40 µs (~2 µs a yield), well inside it.
+pub const POLL_BUDGET: Duration = Duration::from_micros(100);
+
 /// Per-wait state of a [`WaitStrategy`].
 #[derive(Debug)]
 pub struct Idler {
     strategy: WaitStrategy,
     empty_polls: u32,
+    budget: Duration,
+    polling_since: Option<Instant>,
 }
 
 impl Idler {
-    /// A fresh idler (polling first).
+    /// A fresh idler (polling first), its poll phases bounded by [`POLL_BUDGET`].
     pub fn new(strategy: WaitStrategy) -> Self {
-        Self { strategy, empty_polls: 0 }
+        Self::with_budget(strategy, POLL_BUDGET)
+    }
+
+    /// A fresh idler whose poll phases last at most `budget`.
+    pub fn with_budget(strategy: WaitStrategy, budget: Duration) -> Self {
+        Self { strategy, empty_polls: 0, budget, polling_since: None }
     }
 
     /// Called after a poll found nothing.
@@ -227,7 +241,8 @@ impl Idler {
                 Idle::Poll
             }
             WaitStrategy::PollThenBlock { polls, block } => {
-                if self.empty_polls < polls {
+                let since = *self.polling_since.get_or_insert_with(Instant::now);
+                if self.empty_polls < polls && since.elapsed() < self.budget {
                     self.empty_polls += 1;
                     std::thread::yield_now();
                     Idle::Poll
@@ -242,6 +257,7 @@ impl Idler {
     /// Called when a blocking wait was ended by a notification: start polling again.
     pub fn on_notified(&mut self) {
         self.empty_polls = 0;
+        self.polling_since = None;
     }
 }
 
@@ -461,10 +477,17 @@ impl Waiter {
             match idler.on_empty() {
                 Idle::Poll => {}
                 Idle::Block(max) => {
+                    // The wake-ups of frames the polls already took would end the block at once
+                    // and start the polls over: consume them, and poll once more before
+                    // blocking (a frame is sent before its wake-up, so none is missed).
+                    if link.take_wakeups().map_err(WaitError::Transport)? {
+                        continue;
+                    }
                     let until =
                         now.checked_add(max).map_or(deadline, |t| t.min(deadline)).min(self.next_check);
-                    link.wait(until).map_err(WaitError::Transport)?;
-                    idler.on_notified();
+                    if link.wait(until).map_err(WaitError::Transport)? {
+                        idler.on_notified();
+                    }
                 }
             }
         }
@@ -531,7 +554,8 @@ mod tests {
 
     #[test]
     fn idler_poll_then_block() {
-        let mut idler = Idler::new(WaitStrategy::PollThenBlock { polls: 2, block: Duration::from_millis(1) });
+        let ptb = WaitStrategy::PollThenBlock { polls: 2, block: Duration::from_millis(1) };
+        let mut idler = Idler::with_budget(ptb, Duration::MAX);
         assert_eq!(idler.on_empty(), Idle::Poll);
         assert_eq!(idler.on_empty(), Idle::Poll);
         assert_eq!(idler.on_empty(), Idle::Block(Duration::from_millis(1)));
@@ -542,6 +566,23 @@ mod tests {
         assert!(matches!(block.on_empty(), Idle::Block(_)));
         let mut spin = Idler::new(WaitStrategy::Spin { spins: 1 });
         assert_eq!(spin.on_empty(), Idle::Poll);
+    }
+
+    #[test]
+    fn idler_poll_phase_ends_with_its_budget() {
+        let ptb = WaitStrategy::PollThenBlock { polls: 1000, block: Duration::from_millis(1) };
+        // A spent budget blocks at once, however many polls are left.
+        let mut idler = Idler::with_budget(ptb, Duration::ZERO);
+        assert_eq!(idler.on_empty(), Idle::Block(Duration::from_millis(1)));
+        idler.on_notified();
+        assert_eq!(idler.on_empty(), Idle::Block(Duration::from_millis(1)));
+        // A budget that outlasts the polls leaves the count in charge.
+        let mut idler = Idler::with_budget(
+            WaitStrategy::PollThenBlock { polls: 1, block: Duration::from_millis(1) },
+            Duration::MAX,
+        );
+        assert_eq!(idler.on_empty(), Idle::Poll);
+        assert_eq!(idler.on_empty(), Idle::Block(Duration::from_millis(1)));
     }
 
     #[test]
