@@ -40,6 +40,14 @@ pub fn formation_bin() -> PathBuf {
     bin
 }
 
+/// The tests of one file start whole runs and time how fast failures propagate: one at a time.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// Holds the file's lock for the rest of a test (a panicked test does not poison it).
+pub fn serial() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(|p| p.into_inner())
+}
+
 /// Starts `formation <args>` under `taskset -c 0,1`.
 pub fn start(args: &[&str]) -> Child {
     Command::new("taskset")
@@ -161,3 +169,149 @@ pub fn long_scenario(dir: &Path, name: &str, t_final: f64) -> PathBuf {
     std::fs::write(&path, text).unwrap();
     path
 }
+
+/// PEM files of a test PKI: a CA, a certificate and key it signed (valid for the IP addresses
+/// given), and a rogue certificate and key signed by another CA.
+pub struct Certs {
+    /// The team's CA.
+    pub ca: PathBuf,
+    /// The team's certificate (every process uses it).
+    pub cert: PathBuf,
+    /// Its key.
+    pub key: PathBuf,
+    /// A certificate from another CA.
+    pub rogue_cert: PathBuf,
+    /// Its key.
+    pub rogue_key: PathBuf,
+}
+
+fn openssl(dir: &Path, args: &[&str]) {
+    let out = Command::new("openssl").args(args).current_dir(dir).output().expect("the openssl command runs");
+    assert!(out.status.success(), "openssl {args:?}: {}", String::from_utf8_lossy(&out.stderr));
+}
+
+/// Makes a [`Certs`] in `dir` with the `openssl` command (EC P-256 keys, 2 days).
+pub fn make_certs(dir: &Path, ips: &[&str]) -> Certs {
+    let san: Vec<String> = ips.iter().map(|ip| format!("IP:{ip}")).collect();
+    std::fs::write(
+        dir.join("leaf.ext"),
+        format!(
+            "subjectAltName={}\nextendedKeyUsage=serverAuth,clientAuth\nbasicConstraints=CA:FALSE\n",
+            san.join(",")
+        ),
+    )
+    .expect("write leaf.ext");
+    let ec = ["-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:prime256v1", "-nodes"];
+    for ca in ["ca", "rogue-ca"] {
+        let mut a = vec!["req", "-x509"];
+        a.extend(ec);
+        let (key, pem, subj) = (format!("{ca}.key"), format!("{ca}.pem"), format!("/CN=formation test {ca}"));
+        a.extend(["-keyout", &key, "-out", &pem, "-days", "2", "-subj", &subj]);
+        openssl(dir, &a);
+    }
+    for (leaf, ca) in [("team", "ca"), ("rogue", "rogue-ca")] {
+        let (key, csr, pem, subj) =
+            (format!("{leaf}.key"), format!("{leaf}.csr"), format!("{leaf}.pem"), format!("/CN={leaf}"));
+        let mut a = vec!["req"];
+        a.extend(ec);
+        a.extend(["-keyout", &key, "-out", &csr, "-subj", &subj]);
+        openssl(dir, &a);
+        let (ca_pem, ca_key) = (format!("{ca}.pem"), format!("{ca}.key"));
+        openssl(
+            dir,
+            &[
+                "x509",
+                "-req",
+                "-in",
+                &csr,
+                "-CA",
+                &ca_pem,
+                "-CAkey",
+                &ca_key,
+                "-CAcreateserial",
+                "-out",
+                &pem,
+                "-days",
+                "2",
+                "-extfile",
+                "leaf.ext",
+            ],
+        );
+    }
+    Certs {
+        ca: dir.join("ca.pem"),
+        cert: dir.join("team.pem"),
+        key: dir.join("team.key"),
+        rogue_cert: dir.join("rogue.pem"),
+        rogue_key: dir.join("rogue.key"),
+    }
+}
+
+/// A free TCP port on 127.0.0.1 (bound and released: free for the moment).
+pub fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0").and_then(|l| l.local_addr()).expect("a free port").port()
+}
+
+/// Asserts that a multi-process run's files equal `formation run`'s byte for byte (the
+/// trajectory) and in every metric (the summary), for the same scenario and options.
+pub fn assert_same_as_formation_run(mp: &Path, scenario: &Path, method: &str, extra: &[&str], work: &Path) {
+    let sp = work.join(format!("sp-{}-{method}", mp.file_name().and_then(|f| f.to_str()).unwrap_or("x")));
+    let mut args = vec!["run", scenario.to_str().expect("utf-8 path"), "--method", method, "-q", "--out"];
+    args.push(sp.to_str().expect("utf-8 path"));
+    args.extend(extra);
+    let (st, _, err) = run_to(&args, Duration::from_secs(300));
+    assert!(st.success(), "formation run: {err}");
+    let (a, b) = (
+        std::fs::read(mp.join("trajectory.csv")).expect("the run's trajectory.csv"),
+        std::fs::read(sp.join("trajectory.csv")).expect("formation run's trajectory.csv"),
+    );
+    assert!(
+        a == b,
+        "{}: trajectory.csv differs from formation run's ({} vs {} bytes)",
+        mp.display(),
+        a.len(),
+        b.len()
+    );
+    assert_eq!(summary(mp)["metrics"], summary(&sp)["metrics"], "{}: the same metrics", mp.display());
+}
+
+/// The centroid of a three-robot trajectory row (t, then x, y, vx, vy per robot).
+pub fn centroid(row: &[f64]) -> [f64; 2] {
+    let n = 3.0;
+    [(row[1] + row[5] + row[9]) / n, (row[2] + row[6] + row[10]) / n]
+}
+
+/// ch7 case 2 with `extra` appended (and `t_final` replaced when given), in `dir/name.toml`:
+/// the real-time tests' scenarios.
+pub fn ch7_case2_with(dir: &Path, name: &str, t_final: Option<f64>, extra: &str) -> PathBuf {
+    let mut base = std::fs::read_to_string(config("ch7-case2.toml")).expect("ch7-case2.toml");
+    if let Some(t) = t_final {
+        base = base.replace("t_final = 8.0", &format!("t_final = {t}"));
+    }
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, format!("{base}\n{extra}\n")).expect("write the variant");
+    path
+}
+
+/// Controllers at 500 Hz, every link 5 ms of delay; max_age generous so that a process
+/// descheduled by the load does not make its neighbours brake (that is the staleness test's
+/// business). The delay makes the comparison exact in what the model cannot know: with none, a
+/// datum sent at a receiver's own instant is usable there in real time if the sender happened
+/// to run first (age ≈ 0.1 ms), and at the next instant in the model (age one period); with
+/// 5 ms, both use it at the first instant after 5 ms (age 6 ms).
+pub const REALTIME_AGREE: &str = "[control]\nperiod = 0.002\n\n[network]\ndelay = 0.005\nmax_age = 1.0\n";
+
+/// Bands of the real-time agreement tests (tests/realtime.rs, tests/netns.rs): the max formation
+/// error's ratio to the sampled model's, and metres between final centroids. The real-time run
+/// differs from the model by what the model leaves out: the transport's latency (tens of µs) and, above all, a loaded machine waking each
+/// loop late (jitter, missed instants: the previous command is held longer). Measured on the
+/// two-core machine at load averages from 6 to 105 (1 to 9 % of the instants missed; see
+/// docs/realtime.md), max formation error over the sampled run's: penalty 1.00 to 1.15, lagrange
+/// 1.08 to 1.55 (Method I's small error is a transient that a held force lengthens); final
+/// centroid apart: penalty 0.6 to 9.5 cm (its path is sensitive: the delay stalls it 2 m short
+/// of the target), lagrange 0.7 to 2.4 mm. The bands, about twice the worst seen: the ratio in
+/// [1/2, 2] (penalty) and [1/3, 3] (lagrange), the centroid within 25 cm (penalty) and 2 cm
+/// (lagrange).
+pub const PENALTY_BAND: (f64, f64) = (2.0, 0.25);
+/// Method I's band (see [`PENALTY_BAND`]).
+pub const LAGRANGE_BAND: (f64, f64) = (3.0, 0.02);

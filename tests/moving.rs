@@ -7,14 +7,11 @@ use std::path::Path;
 use std::time::Duration;
 
 use formation_core::method::MethodKind;
-use formation_tests::{config, run_to, scenario, simulate};
+use formation_tests::{config, run_to, scenario, serial, simulate};
 
 const CONFIGS: [&str; 6] =
     ["follow-polyline", "follow-polyline-v", "crossing", "unicycle-team", "unicycle-limits", "mixed-team"];
 const METHODS: [MethodKind; 3] = [MethodKind::Lagrange, MethodKind::Penalty, MethodKind::Projection];
-
-/// Launch tests start whole runs: one at a time.
-static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 #[test]
 fn every_new_config_reaches_its_target_under_every_method() {
@@ -121,7 +118,7 @@ fn launch_and_run(
 /// boundary (every process steps on the problem's kinks, target and obstacles included).
 #[test]
 fn every_new_config_runs_under_launch_as_it_runs_in_one_process() {
-    let _serial = SERIAL.lock().unwrap_or_else(|p| p.into_inner());
+    let _serial = serial();
     let work = tempfile::tempdir().unwrap();
     let text = std::fs::read_to_string(config("follow-polyline.toml")).unwrap();
     let off_grid = text.replace("[20.0, 10.0, 0.0]", "[20.001, 10.0, 0.0]");

@@ -10,14 +10,9 @@ use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
 use formation_tests::{
-    config, finish, formation_bin, leftovers, long_scenario, processes_with, run_to, start, summary, unique,
+    config, finish, formation_bin, leftovers, long_scenario, processes_with, run_to, serial, start, summary,
+    unique,
 };
-
-static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
-fn serial() -> std::sync::MutexGuard<'static, ()> {
-    SERIAL.lock().unwrap_or_else(|p| p.into_inner())
-}
 
 /// The pid of the process of `run` whose command line contains `role` (`coordinator`, or
 /// `--robot\0<k>\0`), waiting up to 20 s for it to appear.
@@ -195,7 +190,12 @@ fn a_killed_coordinator_leaves_a_summary_and_whole_rows() {
         let run = unique(&format!("kc{}", &method[..1]));
         let launcher = launch(&scenario, method, &out, &run, &[]);
         let pid = pid_of(&run, "coordinator");
-        std::thread::sleep(Duration::from_millis(1500));
+        // Mid-run: once rows are being written (a loaded machine may take seconds to start).
+        let t0 = Instant::now();
+        while std::fs::read_to_string(out.join("trajectory.csv")).map_or(0, |t| t.lines().count()) < 200 {
+            assert!(t0.elapsed() < Duration::from_secs(120), "{method}: the run did not start");
+            std::thread::sleep(Duration::from_millis(20));
+        }
         signal(pid, libc::SIGKILL);
         let (st, _, err) = finish(launcher, Duration::from_secs(30));
         assert_eq!(st.code(), Some(4), "{method}: {err}");

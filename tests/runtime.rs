@@ -9,15 +9,8 @@ use std::time::{Duration, Instant};
 
 use formation_tests::{
     config, csv_rows, finish, formation_bin, leftovers, long_scenario, max_position_difference,
-    processes_with, run_to, start, summary, unique,
+    processes_with, run_to, serial, start, summary, unique,
 };
-
-/// The tests of this file start whole runs and time how fast failures propagate: one at a time.
-static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
-fn serial() -> std::sync::MutexGuard<'static, ()> {
-    SERIAL.lock().unwrap_or_else(|p| p.into_inner())
-}
 
 /// Launches a 200 s copy of ch7 case 1 under `method`, lets it run 1.5 s, then SIGKILLs the
 /// run's process whose command line contains `victim`. Returns the launcher's exit status and
@@ -236,7 +229,7 @@ fn a_killed_agent_stops_everyone_within_two_seconds_and_keeps_the_trajectory() {
         assert!(!st.success(), "the launch must fail");
         // The coordinator and the other agents exited on their own within 2 s (the launcher
         // would only step in after 3 s).
-        assert!(took < Duration::from_millis(2900), "{method}: the run took {took:?} to stop");
+        assert!(took < Duration::from_secs(2), "{method}: the run took {took:?} to stop");
         let log = std::fs::read_to_string(out.join("coordinator.log")).unwrap();
         assert!(
             log.contains("robot 1 (B)") && log.contains("step"),

@@ -47,6 +47,32 @@ pub struct LaunchOptions {
     pub quiet: bool,
     /// The `formation` executable to start (default: this one).
     pub exe: Option<PathBuf>,
+    /// Lock-step (default) or real time.
+    pub clock: crate::realtime::ClockMode,
+    /// Where each process runs and what it is told beyond the common options (default: all
+    /// here, nothing more).
+    pub placement: Placement,
+}
+
+/// Where the processes of a run run (`formation launch --hosts`), and the arguments a
+/// transport adds per role (its endpoints and keys).
+///
+/// A process with a prefix is started as `<prefix…> <exe> <role> …` (e.g. `ssh robot3` or
+/// `ip netns exec robot3`): it logs to its standard error (`--log-stderr`), which the launcher
+/// appends to its log file in the local run folder, so every log is here whatever the host.
+/// The scenario path, `--out` and the executable are passed as they are: on another host they
+/// must name the same files there (the coordinator writes trajectory.csv and summary.json into
+/// `--out` on its own host).
+#[derive(Debug, Clone, Default)]
+pub struct Placement {
+    /// Extra arguments of the coordinator.
+    pub coordinator_args: Vec<String>,
+    /// Extra arguments of every agent.
+    pub agent_args: Vec<String>,
+    /// The command prefix that reaches the coordinator's host (empty: this host).
+    pub coordinator_prefix: Vec<String>,
+    /// Per robot, the prefix that reaches its host (missing or empty: this host).
+    pub agent_prefixes: Vec<Vec<String>>,
 }
 
 /// What a launch produced.
@@ -75,9 +101,10 @@ fn describe(s: &ExitStatus) -> String {
 }
 
 /// Starts one child in process group `pgid` (0: a new group led by the child), with the secret
-/// on its standard input and its standard error into `log`.
+/// on its standard input and its standard error into `log`; behind `prefix` when not empty.
 #[allow(unsafe_code)] // setpgid and prctl between fork and exec
 fn spawn(
+    prefix: &[String],
     exe: &Path,
     label: &str,
     args: &[String],
@@ -90,8 +117,19 @@ fn spawn(
         .append(true)
         .open(log)
         .with_context(|| format!("cannot open {}", log.display()))?;
-    let mut cmd = Command::new(exe);
-    cmd.args(args).stdin(Stdio::piped()).stdout(Stdio::null()).stderr(stderr);
+    let mut cmd = match prefix.split_first() {
+        Some((first, rest)) => {
+            let mut c = Command::new(first);
+            c.args(rest).arg(exe).args(args).arg("--log-stderr");
+            c
+        }
+        None => {
+            let mut c = Command::new(exe);
+            c.args(args);
+            c
+        }
+    };
+    cmd.stdin(Stdio::piped()).stdout(Stdio::null()).stderr(stderr);
     // SAFETY: setpgid, prctl, getppid and _exit are async-signal-safe; nothing is allocated.
     unsafe {
         cmd.pre_exec(move || {
@@ -163,6 +201,14 @@ pub fn launch<T: Transport>(
     let out = opts.out.clone().unwrap_or_else(|| PathBuf::from("runs").join(run.as_str()));
     crate::output::prepare_run_dir(&out, &sc)?;
     let secret = RunSecret::generate()?;
+    let realtime = opts.clock == crate::realtime::ClockMode::Realtime;
+    // A real-time run can be steered from outside (`formation steer`): the secret stays in the
+    // private run folder, readable by its owner only, while the run lasts.
+    let secret_file = out.join(format!("{run}.secret"));
+    if realtime {
+        let _ = std::fs::remove_file(&secret_file);
+        secret.write_file(&secret_file).with_context(|| format!("cannot write {}", secret_file.display()))?;
+    }
     let exe = match &opts.exe {
         Some(e) => e.clone(),
         None => std::env::current_exe().context("cannot find the formation executable")?,
@@ -181,6 +227,9 @@ pub fn launch<T: Transport>(
         kind.name().into(),
         "--secret-stdin".into(),
     ];
+    if realtime {
+        common.extend(["--clock".into(), "realtime".into()]);
+    }
     if let Some(dt) = opts.overrides.dt {
         common.extend(["--dt".into(), format!("{dt:e}")]);
     }
@@ -193,15 +242,19 @@ pub fn launch<T: Transport>(
     let mut procs: Vec<Proc> = Vec::new();
     let mut pgid: i32 = 0;
     let started = (|| -> Result<()> {
+        let pl = &opts.placement;
         let mut args = vec!["coordinator".to_string()];
         args.extend(common.clone());
+        args.extend(pl.coordinator_args.iter().cloned());
         args.extend(["--out".into(), out.display().to_string(), scenario.clone()]);
-        let child = spawn(&exe, "coordinator", &args, &out.join("coordinator.log"), 0, &secret)?;
+        let log = out.join("coordinator.log");
+        let child = spawn(&pl.coordinator_prefix, &exe, "coordinator", &args, &log, 0, &secret)?;
         pgid = child.id() as i32;
         procs.push(Proc { label: "coordinator".into(), child, status: None });
         for k in 0..n {
             let mut args = vec!["agent".to_string()];
             args.extend(common.clone());
+            args.extend(pl.agent_args.iter().cloned());
             args.extend([
                 "--robot".into(),
                 k.to_string(),
@@ -211,7 +264,8 @@ pub fn launch<T: Transport>(
             ]);
             let label = format!("agent {k} ({})", sc.names[k]);
             let log = out.join(format!("agent-{k}.log"));
-            let child = spawn(&exe, &label, &args, &log, pgid, &secret)?;
+            let prefix = pl.agent_prefixes.get(k).map_or(&[][..], Vec::as_slice);
+            let child = spawn(prefix, &exe, &label, &args, &log, pgid, &secret)?;
             procs.push(Proc { label, child, status: None });
         }
         Ok(())
@@ -224,6 +278,9 @@ pub fn launch<T: Transport>(
             let _ = p.child.wait();
         }
         let _ = transport.cleanup(&run);
+        if realtime {
+            let _ = std::fs::remove_file(&secret_file);
+        }
         return Err(e);
     }
     if !opts.quiet {
@@ -267,7 +324,17 @@ pub fn launch<T: Transport>(
         // enough. Then SIGCONT and SIGTERM (a stopped process handles SIGTERM only once
         // continued), then SIGKILL 2 s later.
         let someone_ended = procs.iter().any(|p| p.status.is_some());
-        let follow = if procs[0].status.is_some() { Duration::from_secs(1) } else { Duration::from_secs(3) };
+        // In real time a dead robot is the run's business: the coordinator takes it for dead
+        // after 2 × max_age, lets the others come to rest (at most 10 / b) and collects their
+        // reports; the others get that long to follow.
+        let agent_follow = if realtime {
+            Duration::from_secs_f64(
+                sc.comm.dead_after() + crate::realtime::sampled::rest_bound(&sc.comm) + 5.0,
+            )
+        } else {
+            Duration::from_secs(3)
+        };
+        let follow = if procs[0].status.is_some() { Duration::from_secs(1) } else { agent_follow };
         match grace {
             None if someone_ended => grace = Some((Clock::now(), false)),
             Some((since, false)) if since.elapsed() > follow => {
@@ -284,6 +351,9 @@ pub fn launch<T: Transport>(
     }
     // Everyone is reaped; remove what the transport keeps of the run.
     let _ = transport.cleanup(&run);
+    if realtime {
+        let _ = std::fs::remove_file(&secret_file);
+    }
     let coordinator = procs[0].status;
     let culprit = first_failed.filter(|&i| i > 0).and_then(|i| Some((i - 1, procs[i].status?)));
     let ended = Ended { coordinator, culprit, interrupted };

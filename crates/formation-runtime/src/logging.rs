@@ -9,6 +9,23 @@ use std::sync::Mutex;
 
 use anyhow::{Context, Result};
 
+/// Installs the global subscriber writing to standard error (a process on another host, whose
+/// launcher keeps the log: see [`crate::launch::Placement`]), filtered by `RUST_LOG` or else by
+/// `default_filter`.
+pub fn to_stderr(default_filter: &str) -> Result<()> {
+    tracing_subscriber::fmt()
+        .with_env_filter(filter(default_filter))
+        .with_ansi(false)
+        .with_writer(std::io::stderr)
+        .try_init()
+        .map_err(|e| anyhow::anyhow!("cannot install the logger: {e}"))
+}
+
+fn filter(default_filter: &str) -> tracing_subscriber::EnvFilter {
+    tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default_filter))
+}
+
 /// Installs the global subscriber writing to `path` (appending), filtered by `RUST_LOG` or else
 /// by `default_filter` (an `EnvFilter` directive string).
 pub fn to_file(path: &Path, default_filter: &str) -> Result<()> {
@@ -20,10 +37,8 @@ pub fn to_file(path: &Path, default_filter: &str) -> Result<()> {
         .append(true)
         .open(path)
         .with_context(|| format!("cannot open the log file {}", path.display()))?;
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default_filter));
     tracing_subscriber::fmt()
-        .with_env_filter(filter)
+        .with_env_filter(filter(default_filter))
         .with_ansi(false)
         .with_writer(Mutex::new(file))
         .try_init()

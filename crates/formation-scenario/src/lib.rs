@@ -254,7 +254,11 @@ impl Scenario {
         let mut file: ScenarioFile = toml::from_str(text).map_err(|e| {
             err(vec![Issue {
                 field: e.span().map(|s| line_col(text, s.start)).unwrap_or_else(|| "(toml)".into()),
-                problem: e.message().to_string(),
+                // toml leaves the message empty for some errors (a stray CR, a cut-off file).
+                problem: match e.message().trim() {
+                    "" => "not valid TOML here (a stray control character, or the file ends mid-item)".into(),
+                    m => m.to_string(),
+                },
                 fix: "correct the TOML; docs/scenario-format.md (and the files in configs/) show every table and field".into(),
             }])
         })?;

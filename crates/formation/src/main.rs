@@ -11,6 +11,7 @@ use formation_ipc::Iceoryx2;
 use formation_runtime::{agent, coordinator, launch, logging, RunId, RunSecret, RunSpec, Termination};
 use formation_runtime::{EXIT_ERROR, EXIT_NUMERICAL, EXIT_OK, EXIT_REFUSED};
 use formation_scenario::{Form, Overrides, Scenario, ScenarioError};
+use formation_zenoh::Zenoh;
 
 /// Plan the motion of a team of robots keeping a rigid formation through a field of obstacles.
 ///
@@ -20,8 +21,9 @@ use formation_scenario::{Form, Overrides, Scenario, ScenarioError};
 /// springs (`penalty`), III constraint-manifold projection (`projection`).
 ///
 /// Every robot can run as its own process (`launch`): agents exchange their state over iceoryx2
-/// shared memory, a coordinator does Method I's λ solve and Method III's projection, and the
-/// result equals the single-process `run` bit for bit.
+/// shared memory on one host, or over Zenoh across hosts (`--transport zenoh`), a coordinator
+/// does Method I's λ solve and Method III's projection, and the result equals the
+/// single-process `run` bit for bit.
 ///
 /// Exit status: 0 success, 1 error (I/O, bad options), 2 invalid scenario, refused handshake, or
 /// a host that cannot carry the run (file descriptors, /dev/shm), 3 the run stopped on a
@@ -36,6 +38,11 @@ struct Cli {
 
 const EXAMPLES: &str = "Examples:
   formation launch configs/ch7-case2.toml                    # one process per robot
+  formation launch configs/ch7-case2.toml --transport zenoh --plain-tcp   # over Zenoh, loopback
+  formation launch configs/ch7-case2.toml --transport zenoh --hosts hosts.toml \
+      --tls-ca ca.pem --tls-cert team.pem --tls-key team.key  # across hosts (see README)
+  formation launch configs/ch7-case2.toml --clock realtime   # ... each on its own real clock
+  formation steer runs/<run folder> --target 1,3             # move a real-time run's target
   formation run configs/ch7-case1.toml
   formation run configs/ch7-case2.toml --method projection --out /tmp/c2
   formation run configs/ch7-case2.toml --clock sampled       # every robot on its own clock
@@ -117,6 +124,12 @@ enum Command {
     /// Outputs and logs go to --out, or runs/<run id>/: trajectory.csv and summary.json as for
     /// `formation run` (plus per-agent message counts and wait times), coordinator.log and
     /// agent-<k>.log (filtered by RUST_LOG, default info).
+    ///
+    /// Over Zenoh (`--transport zenoh`) the coordinator is the router and listens on --listen
+    /// (default: a free port on 127.0.0.1), every agent connects to it; with --hosts FILE each
+    /// process is started on its own host through the command prefix the file gives (`ssh
+    /// robot3`, `ip netns exec robot3`), and its log still comes back to the local run folder.
+    /// Plain TCP needs --plain-tcp; otherwise give --tls-ca/--tls-cert/--tls-key (mutual TLS).
     Launch {
         /// Scenario file.
         scenario: PathBuf,
@@ -139,6 +152,11 @@ enum Command {
         /// Also write the run as an MCAP recording when it ends (see `formation export`).
         #[arg(long, value_name = "FILE")]
         mcap: Option<PathBuf>,
+        /// Where each process runs (TOML: the coordinator's address and, per role, the command
+        /// prefix that reaches its host; see `formation_runtime::launch::Placement`). Needs
+        /// --transport zenoh.
+        #[arg(long, value_name = "FILE")]
+        hosts: Option<PathBuf>,
     },
     /// One robot of a multi-process run (started by `launch` or scripts/launch.sh).
     Agent {
@@ -156,6 +174,9 @@ enum Command {
         /// Folder of agent-<k>.log (default runs/<run id>/).
         #[arg(long = "log-dir")]
         log_dir: Option<PathBuf>,
+        /// Log to standard error instead of a file (how `launch --hosts` keeps remote logs).
+        #[arg(long)]
+        log_stderr: bool,
         #[command(flatten)]
         time: TimeArgs,
         #[command(flatten)]
@@ -176,12 +197,34 @@ enum Command {
         /// Output folder (trajectory.csv, summary.json, coordinator.log; default runs/<run id>/).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Log to standard error instead of a file (how `launch --hosts` keeps remote logs).
+        #[arg(long)]
+        log_stderr: bool,
         #[command(flatten)]
         time: TimeArgs,
         #[command(flatten)]
         rt: RuntimeArgs,
         #[command(flatten)]
         secret: SecretArgs,
+    },
+    /// Move the target of a running real-time run (`launch --clock realtime`).
+    ///
+    /// Sends an authenticated request (sealed with the run's secret, which a real-time launch
+    /// keeps in RUN/<run id>.secret, readable by its owner only, while the run lasts) through the
+    /// run folder's mailbox; the coordinator checks it, tells every robot from when the new
+    /// target holds, and the team follows. The trajectory's target.x, target.y and
+    /// tracking_error columns show the change. Run it as the user who launched the run, on the
+    /// coordinator's host. Exit 0 once the run took the request, 1 otherwise.
+    ///
+    /// Examples:
+    ///   formation launch configs/ch7-case2.toml --clock realtime --out /tmp/rt &
+    ///   formation steer /tmp/rt --target 1,3
+    Steer {
+        /// The run folder of the running real-time run (its --out, or runs/<run id>/).
+        run_dir: PathBuf,
+        /// The new target, x,y.
+        #[arg(long, value_parser = parse_point, allow_hyphen_values = true)]
+        target: [f64; 2],
     },
     /// Remove the shared-memory files iceoryx2 keeps of finished or crashed runs.
     ///
@@ -364,11 +407,52 @@ impl TimeArgs {
 enum TransportArg {
     /// iceoryx2 shared memory: every process on this host (the default).
     Iceoryx2,
+    /// Zenoh over TLS (or TCP): processes on any hosts; the coordinator is the router.
+    Zenoh,
+}
+
+/// The clocks of a multi-process run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum LaunchClock {
+    /// Every process meets at every integration stage: bit-identical to `formation run`.
+    Lockstep,
+    /// Every robot's controller on CLOCK_MONOTONIC at its own period ([control]), never
+    /// waiting for a peer; the network model ([network]) applied where messages arrive.
+    Realtime,
+}
+
+impl From<LaunchClock> for formation_runtime::realtime::ClockMode {
+    fn from(c: LaunchClock) -> Self {
+        match c {
+            LaunchClock::Lockstep => Self::Lockstep,
+            LaunchClock::Realtime => Self::Realtime,
+        }
+    }
+}
+
+/// `--target x,y`.
+fn parse_point(s: &str) -> Result<[f64; 2], String> {
+    let bad = || format!("{s:?}: give the target as x,y (two numbers, e.g. 1.5,-2)");
+    let (x, y) = s.split_once(',').ok_or_else(bad)?;
+    let (x, y): (f64, f64) = (x.trim().parse().map_err(|_| bad())?, y.trim().parse().map_err(|_| bad())?);
+    if !(x.is_finite() && y.is_finite()) {
+        return Err(bad());
+    }
+    Ok([x, y])
 }
 
 /// Options of every process of a multi-process run.
 #[derive(clap::Args, Debug, Clone)]
 struct RuntimeArgs {
+    /// lockstep: every process at every integration stage, the same bytes as `formation run`.
+    /// realtime: every robot on the host's monotonic clock at its own controller period
+    /// ([control] period, per-robot override and phase), integrating its own plant, computing
+    /// its command from the newest data it holds (stale data older than [network] max_age:
+    /// brake), never waiting for a peer; the coordinator resamples the states on the output
+    /// grid and adds deadline misses, loop jitter, data age and losses to summary.json
+    /// (`comm`). A real-time run can be steered: `formation steer RUN --target x,y`.
+    #[arg(long, value_enum, default_value = "lockstep")]
+    clock: LaunchClock,
     /// How the processes of the run reach each other.
     #[arg(long, value_enum, default_value = "iceoryx2")]
     transport: TransportArg,
@@ -381,6 +465,119 @@ struct RuntimeArgs {
     /// enough for a loaded machine to deschedule a process for seconds; at most one day.
     #[arg(long, default_value = "10", value_parser = parse_timeout, allow_hyphen_values = true)]
     timeout: std::time::Duration,
+    #[command(flatten)]
+    zenoh: ZenohArgs,
+}
+
+/// The network of a Zenoh run (ignored by iceoryx2).
+#[derive(clap::Args, Debug, Clone, Default)]
+#[command(next_help_heading = "Zenoh (--transport zenoh)")]
+struct ZenohArgs {
+    /// Endpoint to listen on, `tls/ADDR:PORT` (`tcp/…` with --plain-tcp); the coordinator's is
+    /// where agents connect. Repeatable.
+    #[arg(long, value_name = "ENDPOINT")]
+    listen: Vec<String>,
+    /// Endpoint to connect to (an agent: the coordinator's). Repeatable.
+    #[arg(long, value_name = "ENDPOINT")]
+    connect: Vec<String>,
+    /// A Zenoh JSON5 configuration applied over formation's defaults (router coordinator, no
+    /// scouting, 1 s lease); the flags above win over it.
+    #[arg(long, value_name = "FILE")]
+    zenoh_config: Option<PathBuf>,
+    /// The certificate authority (PEM) every process's certificate is checked against.
+    #[arg(long, value_name = "FILE", requires_all = ["tls_cert", "tls_key"])]
+    tls_ca: Option<PathBuf>,
+    /// This process's certificate (PEM), signed by --tls-ca.
+    #[arg(long, value_name = "FILE", requires_all = ["tls_ca", "tls_key"])]
+    tls_cert: Option<PathBuf>,
+    /// Its private key (PEM).
+    #[arg(long, value_name = "FILE", requires_all = ["tls_ca", "tls_cert"])]
+    tls_key: Option<PathBuf>,
+    /// Accept unencrypted `tcp/` endpoints (anyone who reaches the port can read the run and
+    /// join the Zenoh network; frames stay authenticated by the run's secret).
+    #[arg(long)]
+    plain_tcp: bool,
+}
+
+impl ZenohArgs {
+    /// The options of one process.
+    fn options(&self) -> formation_zenoh::ZenohOptions {
+        formation_zenoh::ZenohOptions {
+            config_file: self.zenoh_config.clone(),
+            listen: self.listen.clone(),
+            connect: self.connect.clone(),
+            tls: match (&self.tls_ca, &self.tls_cert, &self.tls_key) {
+                (Some(ca), Some(cert), Some(key)) => {
+                    Some(formation_zenoh::TlsFiles { ca: ca.clone(), cert: cert.clone(), key: key.clone() })
+                }
+                _ => None,
+            },
+            plain_tcp: self.plain_tcp,
+        }
+    }
+
+    /// The arguments every role of a launched run gets (files made absolute, so that a process
+    /// started elsewhere on a shared file system finds them).
+    fn shared_args(&self) -> Vec<String> {
+        let abs = |p: &PathBuf| std::path::absolute(p).unwrap_or_else(|_| p.clone()).display().to_string();
+        let mut v = Vec::new();
+        for (flag, f) in [
+            ("--zenoh-config", &self.zenoh_config),
+            ("--tls-ca", &self.tls_ca),
+            ("--tls-cert", &self.tls_cert),
+            ("--tls-key", &self.tls_key),
+        ] {
+            if let Some(p) = f {
+                v.extend([flag.to_string(), abs(p)]);
+            }
+        }
+        if self.plain_tcp {
+            v.push("--plain-tcp".into());
+        }
+        v
+    }
+
+    /// Where a launched coordinator listens and its agents connect, and how each role is
+    /// started; the transport the launcher checks the configuration with.
+    fn placement(
+        &self,
+        hosts: Option<&formation::hosts::Hosts>,
+    ) -> anyhow::Result<(formation_runtime::launch::Placement, formation_zenoh::Zenoh)> {
+        let protocol = if self.tls_ca.is_some() { "tls" } else { "tcp" };
+        let (listen, connect) = match hosts {
+            Some(h) => {
+                let e = h.endpoint(protocol);
+                (vec![e.clone()], vec![e])
+            }
+            None if !self.listen.is_empty() => {
+                let connect =
+                    if self.connect.is_empty() { self.listen.clone() } else { self.connect.clone() };
+                (self.listen.clone(), connect)
+            }
+            None => {
+                let port = std::net::TcpListener::bind("127.0.0.1:0")?.local_addr()?.port();
+                let e = format!("{protocol}/127.0.0.1:{port}");
+                (vec![e.clone()], vec![e])
+            }
+        };
+        let mut pl = formation_runtime::launch::Placement {
+            coordinator_args: self.shared_args(),
+            agent_args: self.shared_args(),
+            ..Default::default()
+        };
+        for e in &listen {
+            pl.coordinator_args.extend(["--listen".into(), e.clone()]);
+        }
+        for e in &connect {
+            pl.agent_args.extend(["--connect".into(), e.clone()]);
+        }
+        if let Some(h) = hosts {
+            pl.coordinator_prefix = h.coordinator.prefix_words();
+            pl.agent_prefixes = h.agents.iter().map(formation::hosts::Host::prefix_words).collect();
+        }
+        let options = formation_zenoh::ZenohOptions { listen, ..self.options() };
+        Ok((pl, formation_zenoh::Zenoh::new(options)))
+    }
 }
 
 /// `--timeout`: a positive, finite number of seconds, at most a day.
@@ -436,6 +633,7 @@ impl RuntimeArgs {
             timeout: self.timeout,
             secret,
             termination,
+            clock: self.clock.into(),
         }
     }
 }
@@ -507,6 +705,10 @@ impl From<IntegratorArg> for Integrator {
     }
 }
 
+/// The log filter of a role when `RUST_LOG` is unset: the transports' own libraries only say
+/// what went wrong.
+const LOG_FILTER: &str = "info,iceoryx2=error,zenoh=warn";
+
 fn main() -> ExitCode {
     // A usage error is an error in the options (1), like a bad --dt; help and version are 0.
     let cli = match Cli::try_parse() {
@@ -517,21 +719,25 @@ fn main() -> ExitCode {
         }
     };
     match &cli.command {
-        Command::Agent { scenario, run, robot, method, log_dir, time, rt, secret } => {
-            return role(run, log_dir.as_deref(), &format!("agent-{robot}.log"), |run, dir, termination| {
+        Command::Agent { scenario, run, robot, method, log_dir, log_stderr, time, rt, secret } => {
+            let log = (!log_stderr).then(|| format!("agent-{robot}.log"));
+            return role(run, log_dir.as_deref(), log.as_deref(), |run, dir, termination| {
                 let secret = secret.obtain(run, dir, false)?;
                 let spec = rt.spec(run, scenario.clone(), *method, time, secret, termination);
                 match rt.transport {
                     TransportArg::Iceoryx2 => agent::run(&Iceoryx2, &spec, *robot),
+                    TransportArg::Zenoh => agent::run(&Zenoh::new(rt.zenoh.options()), &spec, *robot),
                 }
             });
         }
-        Command::Coordinator { scenario, run, method, out, time, rt, secret } => {
-            return role(run, out.as_deref(), "coordinator.log", |run, dir, termination| {
+        Command::Coordinator { scenario, run, method, out, log_stderr, time, rt, secret } => {
+            let log = (!log_stderr).then_some("coordinator.log");
+            return role(run, out.as_deref(), log, |run, dir, termination| {
                 let secret = secret.obtain(run, dir, true)?;
                 let spec = rt.spec(run, scenario.clone(), *method, time, secret, termination);
                 match rt.transport {
                     TransportArg::Iceoryx2 => coordinator::run(&Iceoryx2, &spec, dir),
+                    TransportArg::Zenoh => coordinator::run(&Zenoh::new(rt.zenoh.options()), &spec, dir),
                 }
             });
         }
@@ -579,7 +785,7 @@ fn main() -> ExitCode {
                 Err(e) => report(e),
             }
         }
-        Command::Launch { scenario, method, out, time, rt, run, quiet, mcap } => {
+        Command::Launch { scenario, method, out, time, rt, run, quiet, mcap, hosts } => {
             // The processes load the scenario themselves; its warnings are shown here once.
             if let Some(w) =
                 Scenario::load_with(&scenario, &time.overrides()).ok().and_then(|sc| sc.warning_text())
@@ -594,7 +800,25 @@ fn main() -> ExitCode {
                 Ok(t) => t,
                 Err(e) => return report(anyhow::anyhow!("cannot install the signal handler: {e}")),
             };
-            let opts = launch::LaunchOptions {
+            let hosts = match &hosts {
+                None => None,
+                Some(_) if rt.transport != TransportArg::Zenoh => {
+                    return report(anyhow::anyhow!(
+                        "--hosts places processes on other hosts, which only --transport zenoh reaches"
+                    ))
+                }
+                Some(file) => {
+                    let robots = match Scenario::load_with(&scenario, &time.overrides()) {
+                        Ok(sc) => sc.problem.n(),
+                        Err(e) => return report(e.into()),
+                    };
+                    match formation::hosts::Hosts::load(file, robots) {
+                        Ok(h) => Some(h),
+                        Err(e) => return report(e.into()),
+                    }
+                }
+            };
+            let mut opts = launch::LaunchOptions {
                 scenario,
                 overrides: time.overrides(),
                 method: method.map(Into::into),
@@ -603,10 +827,19 @@ fn main() -> ExitCode {
                 wait: rt.wait,
                 timeout: rt.timeout,
                 quiet,
-                exe: None,
+                exe: hosts.as_ref().and_then(|h| h.exe.clone()),
+                placement: launch::Placement::default(),
+                clock: rt.clock.into(),
             };
             let launched = match rt.transport {
                 TransportArg::Iceoryx2 => launch::launch(&Iceoryx2, &opts, &termination),
+                TransportArg::Zenoh => match rt.zenoh.placement(hosts.as_ref()) {
+                    Ok((placement, zenoh)) => {
+                        opts.placement = placement;
+                        launch::launch(&zenoh, &opts, &termination)
+                    }
+                    Err(e) => Err(e),
+                },
             };
             match launched {
                 Ok(l) => {
@@ -622,6 +855,20 @@ fn main() -> ExitCode {
                                 s.wall_time_s,
                                 s.metrics.formation_error_max,
                                 s.metrics.centroid_distance_final,
+                            );
+                        }
+                        if let (Some(c), false) = (&s.comm, quiet) {
+                            let worst = c
+                                .robots
+                                .iter()
+                                .chain(c.coordinator.as_ref())
+                                .map(|r| r.jitter_s.p99)
+                                .fold(0.0, f64::max);
+                            println!(
+                                "real time: {} of {} control instants missed · loop jitter p99 up to {:.3} ms",
+                                c.misses(),
+                                c.ticks(),
+                                worst * 1e3
                             );
                         }
                         // A failure is always said, --quiet or not.
@@ -680,6 +927,19 @@ fn main() -> ExitCode {
                 ExitCode::SUCCESS
             }
         },
+        Command::Steer { run_dir, target } => {
+            match formation_runtime::realtime::steer::send(
+                &run_dir,
+                target,
+                std::time::Duration::from_secs(5),
+            ) {
+                Ok(run) => {
+                    println!("run {run}: the target moves to ({}, {})", target[0], target[1]);
+                    ExitCode::SUCCESS
+                }
+                Err(e) => report(e.into()),
+            }
+        }
         Command::Plot { run_dir, scenario } => {
             match formation::figures::plot_run(&run_dir, scenario.as_deref()) {
                 Ok(files) => {
@@ -818,12 +1078,12 @@ fn report(e: anyhow::Error) -> ExitCode {
 }
 
 /// Runs an agent or coordinator of run `run`: its log goes to `<dir>/<log>` (dir: the given
-/// folder or runs/<run id>/); errors before the log exists go to stderr (which the launcher
-/// appends to the same file).
+/// folder or runs/<run id>/), or to stderr without `log`; errors before the log exists go to
+/// stderr (which the launcher appends to the same file).
 fn role(
     run: &str,
     dir: Option<&std::path::Path>,
-    log: &str,
+    log: Option<&str>,
     f: impl FnOnce(&RunId, &std::path::Path, Termination) -> anyhow::Result<u8>,
 ) -> ExitCode {
     let run = match RunId::new(run) {
@@ -837,7 +1097,10 @@ fn role(
         Err(e) => return report(anyhow::anyhow!("cannot install the signal handler: {e}")),
     };
     let r = formation_runtime::output::create_run_dir(&dir)
-        .and_then(|()| logging::to_file(&dir.join(log), "info,iceoryx2=error"))
+        .and_then(|()| match log {
+            Some(log) => logging::to_file(&dir.join(log), LOG_FILTER),
+            None => logging::to_stderr(LOG_FILTER),
+        })
         .and_then(|()| f(&run, &dir, termination));
     match r {
         Ok(code) => ExitCode::from(code),

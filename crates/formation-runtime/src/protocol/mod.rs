@@ -87,12 +87,23 @@ pub fn stage_index(step: u64, stage: u32, stages: usize) -> u64 {
     step * stages as u64 + u64::from(stage)
 }
 
-/// Counts a frame that did not open (MAC, run tag, layout) and logs it: the first ten, then at
-/// every power of two, so a flood of forged frames cannot fill the log. Such a frame cannot be
-/// told apart from an intruder's, so it is never blamed on the channel's owner.
-pub(crate) fn note_ignored(count: &mut u64, what: &str, e: &wire::WireError) {
+/// Counts a frame that no member of the run vouches for ([`wire::WireError::verified`] is
+/// false: MAC, run tag or layout) and logs it with the channel and the sender it claims: the
+/// first ten, then at every power of two, so a flood of forged frames cannot fill the log. Such
+/// a frame cannot be told apart from an intruder's, so it is never blamed on the channel's owner.
+pub(crate) fn note_ignored(count: &mut u64, channel: &str, frame: &[u8], e: &wire::WireError) {
     *count += 1;
     if *count <= 10 || count.is_power_of_two() {
-        tracing::warn!(ignored = *count, "ignored a {what}: {e}");
+        let claimed = match wire::claimed_sender(frame) {
+            Some(crate::ids::COORDINATOR_ID) => "the coordinator".to_string(),
+            Some(crate::ids::TOOL_ID) => "a tool".to_string(),
+            Some(k) => format!("robot {k}"),
+            None => "nobody (too short to say)".to_string(),
+        };
+        tracing::warn!(
+            ignored = *count,
+            channel,
+            "ignored a frame on {channel} claiming to come from {claimed}: {e}"
+        );
     }
 }

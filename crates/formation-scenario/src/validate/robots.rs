@@ -78,6 +78,13 @@ pub(super) fn robots(c: &mut Check, file: &ScenarioFile, terms: &[(usize, Term)]
             }
         }
         c.finite2(&format!("{f}.velocity"), r.velocity);
+        if !r.heading.is_finite() {
+            c.add(
+                format!("{f}.heading"),
+                format!("{} is not a finite angle", r.heading),
+                "give the heading in radians, e.g. heading = 1.57 (omit it for 0)",
+            );
+        }
         if let Some(model) = m {
             robots.push(Robot { name: r.name.clone(), mass, damping, model });
         }

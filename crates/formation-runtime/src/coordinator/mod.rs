@@ -4,6 +4,8 @@
 //! `trajectory.csv` and `summary.json` as `formation run`. It knows nothing of the transport
 //! beyond [`CoordinatorLink`].
 
+mod realtime;
+
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::{Duration, Instant as Clock};
@@ -26,7 +28,7 @@ use crate::output::{
 use crate::protocol::agent_to_coordinator::{AgentReport, Hello, RecMsg, Status, RECORD_STATE_MAX};
 use crate::protocol::coordinator_to_agent::{Admitted, Control, DownMsg, ACK_EVERY};
 use crate::protocol::wire::{Codec, Sequence};
-use crate::protocol::{check_stage, StageKey, PROTOCOL_VERSION};
+use crate::protocol::{check_stage, note_ignored, StageKey, PROTOCOL_VERSION};
 use crate::transport::{CoordinatorLink, CoordinatorPlan, Evidence, Transport};
 use crate::wait::{WaitError, Waiter};
 use crate::{neighbours, RunSpec, EXIT_NUMERICAL, EXIT_OK, EXIT_PEER, EXIT_REFUSED, EXIT_TERMINATED};
@@ -236,6 +238,12 @@ struct Coordinator<'s, 'b> {
     inbox: Vec<u8>,
     /// Frames that did not open (forged, corrupted, another run's), dropped.
     ignored: u64,
+    /// Real time: the periodic computation of Methods I and III.
+    model: Option<crate::realtime::control::CoordinatorModel>,
+    /// Real time: the coordinator's events (dead robots, stale uplinks).
+    rt_events: Vec<crate::realtime::control::Event>,
+    /// Real time: records of each robot the transport lost (sequence gaps).
+    records_lost: Vec<u64>,
 }
 
 impl<'s, 'b> Coordinator<'s, 'b> {
@@ -268,6 +276,9 @@ impl<'s, 'b> Coordinator<'s, 'b> {
             frame: Vec::with_capacity(crate::protocol::wire::MAX_FRAME),
             inbox: Vec::with_capacity(crate::protocol::wire::MAX_FRAME),
             ignored: 0,
+            model: None,
+            rt_events: Vec::new(),
+            records_lost: vec![0; n],
         }
     }
 
@@ -311,6 +322,9 @@ impl<'s, 'b> Coordinator<'s, 'b> {
             info!(robot = h.robot, name = %h.name, pid = h.pid, instance = format!("{:016x}", h.instance), "agent admitted");
         }
         std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+        if self.spec.clock == crate::realtime::ClockMode::Realtime {
+            return self.run_realtime(link, method, kind, out, &hellos);
+        }
         let mut traj = TrajectoryWriter::for_problem(out, &self.sc.names, &self.sc.problem)?;
         let members: Vec<Admitted> =
             hellos.iter().map(|h| Admitted { robot: h.robot, instance: h.instance }).collect();
@@ -436,7 +450,7 @@ impl<'s, 'b> Coordinator<'s, 'b> {
                 let (h, st) = match self.codec.open_status(&self.inbox) {
                     Ok(v) => v,
                     Err(e) => {
-                        crate::protocol::note_ignored(&mut self.ignored, "status frame", &e);
+                        note_ignored(&mut self.ignored, "status", &self.inbox, &e);
                         continue;
                     }
                 };
@@ -529,7 +543,7 @@ impl<'s, 'b> Coordinator<'s, 'b> {
             let (h, st) = match self.codec.open_status(&self.inbox) {
                 Ok(v) => v,
                 Err(e) => {
-                    crate::protocol::note_ignored(&mut self.ignored, "status frame", &e);
+                    note_ignored(&mut self.ignored, "status", &self.inbox, &e);
                     continue;
                 }
             };
@@ -576,7 +590,7 @@ impl<'s, 'b> Coordinator<'s, 'b> {
                     ));
                 }
                 Status::Peer { step, fault, .. } => self.faults.push((r, step, fault)),
-                Status::Hello(_) | Status::Request(_) => {}
+                Status::Hello(_) | Status::Request(_) | Status::Measured(_) => {}
             }
         }
         if let Some((robot, step, message)) = self.failures.first().cloned() {
@@ -674,7 +688,7 @@ impl<'s, 'b> Coordinator<'s, 'b> {
             let (h, m) = match self.codec.open_record(&self.inbox) {
                 Ok(v) => v,
                 Err(e) => {
-                    crate::protocol::note_ignored(&mut self.ignored, "record frame", &e);
+                    note_ignored(&mut self.ignored, "rec", &self.inbox, &e);
                     continue;
                 }
             };
@@ -728,42 +742,44 @@ impl<'s, 'b> Coordinator<'s, 'b> {
         let peers: Vec<Peer> = members.clone();
         let r = waiter.until(link, deadline, &peers, |link| {
             for j in 0..n {
-                if have[j] {
-                    continue;
-                }
-                let got = link.recv_up(j as u32, inbox).map_err(|e| End::Peer {
-                    robot: None,
-                    step: Some(step),
-                    message: format!("the coordinator's transport failed: {e}"),
-                })?;
-                if !got {
-                    continue;
-                }
-                let bad = |what: String| End::Peer {
-                    robot: Some(j),
-                    step: Some(step),
-                    message: PeerFault::Protocol { role: Role::Agent(j as u32), what }.describe(names),
-                };
-                let (h, m) = match codec.open_up(inbox) {
-                    Ok(v) => v,
-                    Err(e) => {
-                        crate::protocol::note_ignored(ignored, "uplink", &e);
+                // Until robot j's uplink is in or nothing more is waiting from it.
+                while !have[j] {
+                    let got = link.recv_up(j as u32, inbox).map_err(|e| End::Peer {
+                        robot: None,
+                        step: Some(step),
+                        message: format!("the coordinator's transport failed: {e}"),
+                    })?;
+                    if !got {
+                        break;
+                    }
+                    let bad = |what: String| End::Peer {
+                        robot: Some(j),
+                        step: Some(step),
+                        message: PeerFault::Protocol { role: Role::Agent(j as u32), what }.describe(names),
+                    };
+                    let (h, m) = match codec.open_up(inbox) {
+                        Ok(v) => v,
+                        Err(e) if !e.verified() => {
+                            note_ignored(ignored, &format!("up/{j}"), inbox, &e);
+                            continue;
+                        }
+                        Err(e) => return Err(bad(format!("an uplink that {e}"))),
+                    };
+                    if h.sender as usize != j {
+                        return Err(bad(format!("an uplink of sender {} on robot {j}'s channel", h.sender)));
+                    }
+                    if members[j].instance.is_some_and(|i| i != h.instance) {
+                        warn!(robot = j, "ignored an uplink of a process that was not admitted");
                         continue;
                     }
-                };
-                if h.sender as usize != j {
-                    return Err(bad(format!("an uplink of sender {} on robot {j}'s channel", h.sender)));
+                    accept_seq(&mut seq_up[j], h.instance, h.seq).map_err(|w| {
+                        bad(format!("uplink {} where {w} was next (lost or replayed)", h.seq))
+                    })?;
+                    check_stage(StageKey { step: m.step, stage: m.stage, t: m.t }, want, true)
+                        .map_err(|e| bad(format!("robot {j} {e}")))?;
+                    up[j] = Uplink { q: m.q, a: m.a, b: m.b };
+                    have[j] = true;
                 }
-                if members[j].instance.is_some_and(|i| i != h.instance) {
-                    warn!(robot = j, "ignored an uplink of a process that was not admitted");
-                    continue;
-                }
-                accept_seq(&mut seq_up[j], h.instance, h.seq)
-                    .map_err(|w| bad(format!("uplink {} where {w} was next (lost or replayed)", h.seq)))?;
-                check_stage(StageKey { step: m.step, stage: m.stage, t: m.t }, want, true)
-                    .map_err(|e| bad(format!("robot {j} {e}")))?;
-                up[j] = Uplink { q: m.q, a: m.a, b: m.b };
-                have[j] = true;
             }
             Ok(have.iter().all(|&h| h).then_some(()))
         });

@@ -3,6 +3,8 @@
 //! and its neighbours' uplinks (Method II) or its downlink (Methods I and III). It knows nothing
 //! of the transport beyond [`AgentLink`].
 
+pub(crate) mod realtime;
+
 use std::time::{Duration, Instant as Clock};
 
 use anyhow::Result;
@@ -19,7 +21,7 @@ use crate::protocol::agent_to_agent::UpMsg;
 use crate::protocol::agent_to_coordinator::{AgentReport, Hello, RecMsg, Status, RECORD_STATE_MAX};
 use crate::protocol::coordinator_to_agent::{Control, RECORD_WINDOW};
 use crate::protocol::wire::{Codec, Sequence};
-use crate::protocol::{check_stage, StageKey, PROTOCOL_VERSION};
+use crate::protocol::{check_stage, note_ignored, StageKey, PROTOCOL_VERSION};
 use crate::transport::{AgentLink, AgentPlan, Transport};
 use crate::wait::{WaitError, Waiter};
 use crate::{neighbours, RunSpec, EXIT_NUMERICAL, EXIT_OK, EXIT_PEER, EXIT_REFUSED, EXIT_TERMINATED};
@@ -208,6 +210,16 @@ impl<'a> Agent<'a> {
             scenario_hash: sc.hash,
             method: method.to_string(),
         });
+        let prepared = match self.spec.clock {
+            crate::realtime::ClockMode::Realtime => match self.prepare_realtime(sc) {
+                Ok(robot) => Some(robot),
+                Err(e) => {
+                    error!("cannot start: {e}");
+                    return EXIT_REFUSED;
+                }
+            },
+            _ => None,
+        };
         match self.handshake(link, &hello) {
             Ok(()) => info!("admitted, starting"),
             Err(Stop::Refused(reason)) | Err(Stop::Told { reason, .. }) => {
@@ -223,7 +235,11 @@ impl<'a> Agent<'a> {
                 return EXIT_PEER;
             }
         }
-        let outcome = self.integrate(link, sc).map_err(|e| self.root_cause(link, e));
+        let outcome = match prepared {
+            Some(robot) => self.realtime(link, sc, robot),
+            None => self.integrate(link, sc),
+        }
+        .map_err(|e| self.root_cause(link, e));
         match outcome {
             Ok(()) => {
                 info!(steps = self.report.steps, wait_s = self.report.wait_s, "all steps done");
@@ -297,41 +313,21 @@ impl<'a> Agent<'a> {
         }
     }
 
+    /// The control channel's reader, with the record window it advances.
+    fn control_in(&mut self) -> (ControlIn<'_>, &mut u64) {
+        let ctl = ControlIn {
+            codec: &self.codec,
+            inbox: &mut self.inbox,
+            seq: &mut self.seq_ctl,
+            coordinator: self.coordinator.instance,
+            skipped: &mut self.report.skipped,
+        };
+        (ctl, &mut self.acked)
+    }
+
     /// Reads one control frame if there is one; `Ok(None)` when nothing (valid) is waiting.
-    /// Frames that do not verify are logged and dropped: an intruder cannot stop the run.
     fn next_control(&mut self, link: &mut dyn AgentLink) -> Result<Option<Control>, Stop> {
-        loop {
-            if !link.recv_control(&mut self.inbox).map_err(|e| PeerFault::Transport(e.to_string()))? {
-                return Ok(None);
-            }
-            let (h, c) = match self.codec.open_control(&self.inbox) {
-                Ok(v) => v,
-                Err(e) => {
-                    crate::protocol::note_ignored(&mut self.report.skipped, "control frame", &e);
-                    continue;
-                }
-            };
-            if h.sender != crate::ids::COORDINATOR_ID {
-                warn!(sender = h.sender, "ignored a control frame not sent by the coordinator");
-                self.report.skipped += 1;
-                continue;
-            }
-            if let Some(i) = self.coordinator.instance {
-                if h.instance != i {
-                    warn!(
-                        instance = format!("{:016x}", h.instance),
-                        "ignored a control frame of another coordinator"
-                    );
-                    self.report.skipped += 1;
-                    continue;
-                }
-            }
-            accept_seq(&mut self.seq_ctl, h.instance, h.seq).map_err(|want| PeerFault::Protocol {
-                role: Role::Coordinator,
-                what: format!("control frame {} where {want} was next (lost or replayed)", h.seq),
-            })?;
-            return Ok(Some(c));
-        }
+        self.control_in().0.next(link)
     }
 
     /// Sends the hello every [`HELLO_EVERY`] until the coordinator starts the run (admitting
@@ -374,7 +370,11 @@ impl<'a> Agent<'a> {
                         }
                     }
                     Control::Stop { ok, reason } => return Err(Stop::Told { ok, reason }),
-                    Control::Ack { .. } => {}
+                    Control::Ack { .. }
+                    | Control::Epoch { .. }
+                    | Control::Halt { .. }
+                    | Control::End { .. }
+                    | Control::Steer { .. } => {}
                 }
             }
             if Clock::now() >= deadline {
@@ -392,14 +392,8 @@ impl<'a> Agent<'a> {
     /// Handles the control frames waiting between steps: acks advance the window, a stop ends
     /// the run.
     fn poll_control(&mut self, link: &mut dyn AgentLink) -> Result<(), Stop> {
-        while let Some(c) = self.next_control(link)? {
-            match c {
-                Control::Ack { step } => self.acked = self.acked.max(step),
-                Control::Stop { ok, reason } => return Err(Stop::Told { ok, reason }),
-                Control::Start { .. } | Control::Refused { .. } => {}
-            }
-        }
-        Ok(())
+        let (mut ctl, acked) = self.control_in();
+        ctl.between_steps(link, acked)
     }
 
     fn record(&mut self, link: &mut dyn AgentLink, step: u64, t: f64) -> Result<(), Stop> {
@@ -518,19 +512,25 @@ impl<'a> Agent<'a> {
             let robot = me as u32;
             let admitted = self.coordinator.instance;
             let skipped = &mut self.report.skipped;
-            let got = self.waiter.until(link, deadline, &coordinator, |link| {
+            let seq_ctl = &mut self.seq_ctl;
+            let acked = &mut self.acked;
+            let got = self.waiter.until(link, deadline, &coordinator, |link| loop {
                 if !link.recv_down(inbox).map_err(|e| PeerFault::Transport(e.to_string()))? {
+                    // The coordinator stops the run (a robot died, say) while its agents wait
+                    // for a downlink that will not come: they leave at once.
+                    // (Acks read here advance the record window as between steps.)
+                    let mut ctl = ControlIn { codec, inbox, seq: seq_ctl, coordinator: admitted, skipped };
+                    ctl.between_steps(link, acked)?;
                     return Ok(None);
                 }
-                let fault = |what: String| PeerFault::Protocol { role: Role::Coordinator, what };
-                // A frame that does not open (MAC, run, layout) cannot be told apart from an
-                // intruder's: dropped and counted, never blamed on the coordinator.
+                let fault = |what: String| Stop::Peer(PeerFault::Protocol { role: Role::Coordinator, what });
                 let (h, m) = match codec.open_down(inbox) {
                     Ok(v) => v,
-                    Err(e) => {
-                        crate::protocol::note_ignored(skipped, "downlink", &e);
-                        return Ok(None);
+                    Err(e) if !e.verified() => {
+                        note_ignored(skipped, &format!("down/{robot}"), inbox, &e);
+                        continue;
                     }
+                    Err(e) => return Err(fault(format!("a downlink that {e}"))),
                 };
                 if h.sender != crate::ids::COORDINATOR_ID || m.robot != robot {
                     return Err(fault(format!(
@@ -544,14 +544,14 @@ impl<'a> Agent<'a> {
                         "ignored a downlink of another coordinator"
                     );
                     *skipped += 1;
-                    return Ok(None);
+                    continue;
                 }
                 accept_seq(seq_down, h.instance, h.seq).map_err(|want| {
                     fault(format!("downlink {} where {want} was next (lost or replayed)", h.seq))
                 })?;
                 check_stage(StageKey { step: m.step, stage: m.stage, t: want.t }, want, false)
                     .map_err(|e| fault(format!("a downlink that {e}")))?;
-                Ok(Some(m))
+                return Ok(Some(m));
             });
             let m = got.map_err(|e| Stop::from_wait(e, &coordinator, self.spec.timeout))?;
             down = Downlink { a: m.a, b: m.b };
@@ -576,43 +576,45 @@ impl<'a> Agent<'a> {
             awaited.push(*coordinator);
             let r = waiter.until(link, deadline, &awaited, |link| {
                 for (i, &j) in neighbours.iter().enumerate() {
-                    if have[i] {
-                        continue;
-                    }
-                    if !link.recv_up(i, inbox).map_err(|e| PeerFault::Transport(e.to_string()))? {
-                        continue;
-                    }
-                    let fault = |what: String| PeerFault::Protocol { role: Role::Agent(j), what };
-                    let (h, m) = match codec.open_up(inbox) {
-                        Ok(v) => v,
-                        Err(e) => {
-                            crate::protocol::note_ignored(&mut report.skipped, "uplink", &e);
+                    // Until this neighbour's uplink is in, or nothing more is waiting from it (a
+                    // frame dropped here may hide the neighbour's own behind it).
+                    while !have[i] {
+                        if !link.recv_up(i, inbox).map_err(|e| PeerFault::Transport(e.to_string()))? {
+                            break;
+                        }
+                        let fault = |what: String| PeerFault::Protocol { role: Role::Agent(j), what };
+                        let (h, m) = match codec.open_up(inbox) {
+                            Ok(v) => v,
+                            Err(e) if !e.verified() => {
+                                note_ignored(&mut report.skipped, &format!("up/{j}"), inbox, &e);
+                                continue;
+                            }
+                            Err(e) => return Err(fault(format!("an uplink that {e}"))),
+                        };
+                        if h.sender != j {
+                            return Err(fault(format!(
+                                "an uplink of sender {} on robot {j}'s channel",
+                                h.sender
+                            )));
+                        }
+                        if neighbour_peers[i].instance.is_some_and(|inst| inst != h.instance) {
+                            warn!(
+                                robot = j,
+                                instance = format!("{:016x}", h.instance),
+                                "ignored an uplink of a process that was not admitted"
+                            );
+                            report.skipped += 1;
                             continue;
                         }
-                    };
-                    if h.sender != j {
-                        return Err(fault(format!(
-                            "an uplink of sender {} on robot {j}'s channel",
-                            h.sender
-                        )));
+                        accept_seq(&mut seq_up[i], h.instance, h.seq).map_err(|want| {
+                            fault(format!("uplink {} where {want} was next (lost or replayed)", h.seq))
+                        })?;
+                        check_stage(StageKey { step: m.step, stage: m.stage, t: m.t }, want, true)
+                            .map_err(|e| fault(format!("robot {j} {e}")))?;
+                        up[j as usize] = Uplink { q: m.q, a: m.a, b: m.b };
+                        have[i] = true;
+                        report.received += 1;
                     }
-                    if neighbour_peers[i].instance.is_some_and(|inst| inst != h.instance) {
-                        warn!(
-                            robot = j,
-                            instance = format!("{:016x}", h.instance),
-                            "ignored an uplink of a process that was not admitted"
-                        );
-                        report.skipped += 1;
-                        continue;
-                    }
-                    accept_seq(&mut seq_up[i], h.instance, h.seq).map_err(|want| {
-                        fault(format!("uplink {} where {want} was next (lost or replayed)", h.seq))
-                    })?;
-                    check_stage(StageKey { step: m.step, stage: m.stage, t: m.t }, want, true)
-                        .map_err(|e| fault(format!("robot {j} {e}")))?;
-                    up[j as usize] = Uplink { q: m.q, a: m.a, b: m.b };
-                    have[i] = true;
-                    report.received += 1;
                 }
                 Ok(have.iter().all(|&h| h).then_some(()))
             });
@@ -652,6 +654,74 @@ impl<'a> Agent<'a> {
                 .map_err(|e| Stop::from_wait::<Stop>(e.lift(), &coordinator, self.spec.timeout))?;
             link.wait(deadline.min(Clock::now() + self.waiter.check_interval()))
                 .map_err(|e| PeerFault::Transport(e.to_string()))?;
+        }
+    }
+}
+
+/// What reading the control channel needs of an agent, borrowed apart from the rest of it so
+/// that a wait for another channel can watch for a stop too.
+struct ControlIn<'a> {
+    codec: &'a Codec,
+    inbox: &'a mut Vec<u8>,
+    seq: &'a mut Option<(u64, Sequence)>,
+    /// The admitted coordinator's instance (none before the start).
+    coordinator: Option<u64>,
+    skipped: &'a mut u64,
+}
+
+impl ControlIn<'_> {
+    /// Handles the control frames waiting during a lock-step run: acks advance the record
+    /// window (`acked`), a stop ends the run.
+    fn between_steps(&mut self, link: &mut (impl AgentLink + ?Sized), acked: &mut u64) -> Result<(), Stop> {
+        while let Some(c) = self.next(link)? {
+            match c {
+                Control::Ack { step } => *acked = (*acked).max(step),
+                Control::Stop { ok, reason } => return Err(Stop::Told { ok, reason }),
+                Control::Start { .. }
+                | Control::Refused { .. }
+                | Control::Epoch { .. }
+                | Control::Halt { .. }
+                | Control::End { .. }
+                | Control::Steer { .. } => {}
+            }
+        }
+        Ok(())
+    }
+
+    /// Reads one control frame if there is one; `Ok(None)` when nothing (valid) is waiting.
+    /// Frames that do not verify are logged and dropped: an intruder cannot stop the run.
+    fn next(&mut self, link: &mut (impl AgentLink + ?Sized)) -> Result<Option<Control>, Stop> {
+        loop {
+            if !link.recv_control(self.inbox).map_err(|e| PeerFault::Transport(e.to_string()))? {
+                return Ok(None);
+            }
+            let (h, c) = match self.codec.open_control(self.inbox) {
+                Ok(v) => v,
+                Err(e) => {
+                    note_ignored(self.skipped, "ctl", self.inbox, &e);
+                    continue;
+                }
+            };
+            if h.sender != crate::ids::COORDINATOR_ID {
+                warn!(sender = h.sender, "ignored a control frame not sent by the coordinator");
+                *self.skipped += 1;
+                continue;
+            }
+            if let Some(i) = self.coordinator {
+                if h.instance != i {
+                    warn!(
+                        instance = format!("{:016x}", h.instance),
+                        "ignored a control frame of another coordinator"
+                    );
+                    *self.skipped += 1;
+                    continue;
+                }
+            }
+            accept_seq(self.seq, h.instance, h.seq).map_err(|want| PeerFault::Protocol {
+                role: Role::Coordinator,
+                what: format!("control frame {} where {want} was next (lost or replayed)", h.seq),
+            })?;
+            return Ok(Some(c));
         }
     }
 }
