@@ -83,17 +83,19 @@ impl Inbox {
         }
     }
 
-    /// Blocks until a waking channel holds a frame, an event happened, or `until`.
-    pub(crate) fn wait(&self, until: Instant) {
+    /// Blocks until a waking channel holds a frame, an event happened, or `until`; true unless
+    /// `until` ended it. It looks at what is queued, not at notifications, so a frame already
+    /// taken never ends a wait.
+    pub(crate) fn wait(&self, until: Instant) -> bool {
         let mut s = self.lock();
         loop {
             if s.event || s.queues.iter().any(|q| q.wakes && !q.frames.is_empty()) {
                 s.event = false;
-                return;
+                return true;
             }
             let left = until.saturating_duration_since(Instant::now());
             if left.is_zero() {
-                return;
+                return false;
             }
             s = self.ready.wait_timeout(s, left).unwrap_or_else(|p| p.into_inner()).0;
         }
@@ -129,7 +131,7 @@ mod tests {
         let loud = inbox.channel("ctl", 8, true);
         inbox.push(quiet, vec![1]);
         let t0 = Instant::now();
-        inbox.wait(t0 + Duration::from_millis(50));
+        assert!(!inbox.wait(t0 + Duration::from_millis(50)), "the deadline ended it");
         assert!(t0.elapsed() >= Duration::from_millis(50), "a record does not wake");
         let i2 = Arc::clone(&inbox);
         let h = std::thread::spawn(move || {
@@ -137,14 +139,14 @@ mod tests {
             i2.push(loud, vec![2]);
         });
         let t0 = Instant::now();
-        inbox.wait(t0 + Duration::from_secs(10));
+        assert!(inbox.wait(t0 + Duration::from_secs(10)), "a wake-up ended it");
         assert!(t0.elapsed() < Duration::from_secs(5), "a control frame wakes");
         h.join().unwrap();
         inbox.event();
         let t0 = Instant::now();
         let mut buf = Vec::new();
         assert!(inbox.pop(loud, &mut buf));
-        inbox.wait(t0 + Duration::from_secs(10));
+        assert!(inbox.wait(t0 + Duration::from_secs(10)), "the event ended it");
         assert!(t0.elapsed() < Duration::from_secs(5), "an event wakes");
     }
 }

@@ -132,8 +132,8 @@ impl Joined {
         Ok(ch)
     }
 
-    fn wait(&self, until: Instant) {
-        self.inbox.wait(until);
+    fn wait(&self, until: Instant) -> bool {
+        self.inbox.wait(until)
     }
 
     fn close(self) {
@@ -215,9 +215,8 @@ macro_rules! link_through_session {
             fn me(&self) -> Member {
                 self.j.me
             }
-            fn wait(&mut self, until: Instant) -> Result<(), TransportError> {
-                self.j.wait(until);
-                Ok(())
+            fn wait(&mut self, until: Instant) -> Result<bool, TransportError> {
+                Ok(self.j.wait(until))
             }
             fn check_peers(&mut self, peers: &[Peer]) -> Result<(), PeerGone> {
                 self.j.members.check(peers)
