@@ -11,8 +11,10 @@
 //! 10 nodes on the development machine), and every waiting process of an N-agent run lists N
 //! nodes. Between full listings, [`Liveness::check`] therefore only looks at the awaited peers'
 //! processes (`/proc/<pid>/stat`, pids taken from the last listing); a listing is made when one
-//! of them is gone or a zombie, when a peer's pid is not known yet, and at least every
-//! [`Liveness::full_interval`] (default 1 s, which bounds the effect of pid reuse).
+//! of them is gone or a zombie, when a peer's pid is not known yet, and, for peers given by
+//! role only, at least every [`Liveness::full_interval`] (default 1 s). A peer given exactly
+//! (after the handshake) is followed by its pid until that process is gone: its pid could only
+//! be reused after its death, which the next check (every 50–100 ms) sees first.
 
 use std::collections::{HashMap, HashSet};
 use std::time::{Duration, Instant};
@@ -365,6 +367,12 @@ impl Liveness {
         Ok(names.into_iter().all(|n| self.seen.contains(n)))
     }
 
+    /// Follows `member` by `pid` (told by the handshake), as if a listing had shown it alive.
+    pub fn learn(&mut self, member: Member, pid: i32) {
+        self.members.insert(member, pid);
+        self.seen_members.insert(member);
+    }
+
     /// Fails with the first of `peers` that is gone, judging members by their node names
     /// (`<run>/<role>/<instance>`, see [`crate::naming`]): a peer given by role is alive while
     /// any process holds the role, dead when the only ones left are listed dead, and gone
@@ -373,7 +381,13 @@ impl Liveness {
     /// Uses the `/proc` fast path of [`check_names`](Self::check_names) between full listings.
     pub fn check_peers(&mut self, peers: &[Peer]) -> Result<(), (Peer, DeathEvidence)> {
         let own = std::process::id() as i32;
-        let fresh = self.last_full.is_some_and(|t| t.elapsed() < self.full_interval);
+        // Peers known exactly (after the handshake) are followed by pid for as long as their
+        // processes run: a listing would tell nothing more, and at tens of processes listing
+        // at once each listing takes 50–170 ms (a real-time agent's 10 ms loop overran by that
+        // much every full interval; 30 agents, 2 cores). Peers by role are listed every
+        // full_interval.
+        let exact = peers.iter().all(|p| p.instance.is_some());
+        let fresh = exact || self.last_full.is_some_and(|t| t.elapsed() < self.full_interval);
         if fresh {
             let members = &self.members;
             let ok = peers

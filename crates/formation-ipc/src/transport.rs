@@ -215,6 +215,11 @@ impl Link for IpcAgent<'_> {
     fn take_wakeups(&mut self) -> Result<bool, TransportError> {
         self.waits.process(Duration::ZERO)
     }
+    fn learn_pid(&mut self, member: Member, pid: u32) {
+        if let Ok(pid) = i32::try_from(pid) {
+            self.waits.liveness.learn(member, pid);
+        }
+    }
     fn check_peers(&mut self, peers: &[Peer]) -> Result<(), PeerGone> {
         self.waits.check(peers)
     }
@@ -270,6 +275,11 @@ impl Link for IpcCoordinator<'_> {
     }
     fn take_wakeups(&mut self) -> Result<bool, TransportError> {
         self.waits.process(Duration::ZERO)
+    }
+    fn learn_pid(&mut self, member: Member, pid: u32) {
+        if let Ok(pid) = i32::try_from(pid) {
+            self.waits.liveness.learn(member, pid);
+        }
     }
     fn check_peers(&mut self, peers: &[Peer]) -> Result<(), PeerGone> {
         self.waits.check(peers)

@@ -169,6 +169,13 @@ pub trait Link {
         Ok(false)
     }
 
+    /// The process id of a member admitted to the run (from the handshake; a pid on that
+    /// member's host), so that a transport which judges liveness by processes can follow it
+    /// without listing the run's members: at tens of processes listing at once, one listing
+    /// took seconds and overran a real-time epoch. The default ignores it (across hosts pids
+    /// mean nothing).
+    fn learn_pid(&mut self, _member: Member, _pid: u32) {}
+
     /// Fails with the first of `peers` whose process is gone. A peer given by role only is gone
     /// when it was seen and no process holds its role any more, or the transport saw it die;
     /// one given exactly (after the handshake) is gone as soon as that process is.

@@ -147,12 +147,19 @@ fn status() -> impl Strategy<Value = Status> {
 
 fn control() -> impl Strategy<Value = Control> {
     prop_oneof![
-        (proptest::collection::vec((any::<u32>(), any::<u64>()), 0..40), any::<u64>()).prop_map(
-            |(m, coordinator)| Control::Start {
-                members: m.into_iter().map(|(robot, instance)| Admitted { robot, instance }).collect(),
-                coordinator
-            }
-        ),
+        (
+            proptest::collection::vec((any::<u32>(), any::<u64>(), any::<u32>()), 0..40),
+            any::<u64>(),
+            any::<u32>()
+        )
+            .prop_map(|(m, coordinator, coordinator_pid)| Control::Start {
+                members: m
+                    .into_iter()
+                    .map(|(robot, instance, pid)| Admitted { robot, instance, pid })
+                    .collect(),
+                coordinator,
+                coordinator_pid,
+            }),
         (any::<u32>(), any::<u64>(), text()).prop_map(|(robot, instance, reason)| Control::Refused {
             robot,
             instance,

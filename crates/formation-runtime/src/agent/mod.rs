@@ -345,7 +345,7 @@ impl<'a> Agent<'a> {
             }
             while let Some(c) = self.next_control(link)? {
                 match c {
-                    Control::Start { members, coordinator } => {
+                    Control::Start { members, coordinator, coordinator_pid } => {
                         let mine = members.get(self.robot).is_some_and(|a| {
                             a.robot as usize == self.robot && a.instance == self.me.instance
                         });
@@ -356,10 +356,15 @@ impl<'a> Agent<'a> {
                             )));
                         }
                         self.coordinator = Peer { role: Role::Coordinator, instance: Some(coordinator) };
+                        link.learn_pid(
+                            Member { role: Role::Coordinator, instance: coordinator },
+                            coordinator_pid,
+                        );
                         for (k, &j) in self.neighbours.iter().enumerate() {
                             if let Some(a) = members.get(j as usize) {
                                 self.neighbour_peers[k] =
                                     Peer { role: Role::Agent(j), instance: Some(a.instance) };
+                                link.learn_pid(Member { role: Role::Agent(j), instance: a.instance }, a.pid);
                             }
                         }
                         return Ok(());

@@ -73,6 +73,10 @@ impl Agent<'_> {
         let r = self.robot;
         let mut p = sc.problem.clone();
         let epoch = self.await_epoch(link)?;
+        // Whatever the first liveness check costs (a listing of the run's nodes if the
+        // coordinator's pid is not known), before the epoch rather than at its first instant.
+        link.check_peers(&[self.coordinator])
+            .map_err(|g| PeerFault::Gone { role: Role::Coordinator, evidence: g.evidence })?;
         let timing = comm.robots[r];
         let t0 = sc.sim.t0;
         let run_time = |now: u64| t0 + now.saturating_sub(epoch) as f64 / NS;

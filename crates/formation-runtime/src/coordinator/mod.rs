@@ -337,8 +337,12 @@ impl<'s, 'b> Coordinator<'s, 'b> {
         }
         let mut traj = TrajectoryWriter::for_problem(out, &self.sc.names, &self.sc.problem)?;
         let members: Vec<Admitted> =
-            hellos.iter().map(|h| Admitted { robot: h.robot, instance: h.instance }).collect();
-        if let Err(e) = self.send_control(link, &Control::Start { members, coordinator: self.me.instance }) {
+            hellos.iter().map(|h| Admitted { robot: h.robot, instance: h.instance, pid: h.pid }).collect();
+        self.learn_pids(link, &hellos);
+        if let Err(e) = self.send_control(
+            link,
+            &Control::Start { members, coordinator: self.me.instance, coordinator_pid: std::process::id() },
+        ) {
             error!("cannot start the run: {e:?}");
             return Ok(EXIT_PEER);
         }
@@ -607,6 +611,15 @@ impl<'s, 'b> Coordinator<'s, 'b> {
             return Err(End::Peer { robot: Some(robot), step: Some(step), message });
         }
         Ok(())
+    }
+
+    /// Tells the transport every admitted agent's pid ([`Link::learn_pid`]).
+    ///
+    /// [`Link::learn_pid`]: crate::transport::Link::learn_pid
+    fn learn_pids(&self, link: &mut dyn CoordinatorLink, hellos: &[Hello]) {
+        for h in hellos {
+            link.learn_pid(Member { role: Role::Agent(h.robot), instance: h.instance }, h.pid);
+        }
     }
 
     /// "robot k (name): <what> (last complete step s, t = …)": a peer lost mid-run.

@@ -92,10 +92,18 @@ impl Coordinator<'_, '_> {
         };
         let mut mailbox = Mailbox::create(out)?;
         let members: Vec<Admitted> =
-            hellos.iter().map(|h| Admitted { robot: h.robot, instance: h.instance }).collect();
+            hellos.iter().map(|h| Admitted { robot: h.robot, instance: h.instance, pid: h.pid }).collect();
+        self.learn_pids(link, &hellos);
         let epoch = now_ns() + epoch_lead(n).as_nanos() as u64;
         let started = self
-            .send_control(link, &Control::Start { members, coordinator: self.me.instance })
+            .send_control(
+                link,
+                &Control::Start {
+                    members,
+                    coordinator: self.me.instance,
+                    coordinator_pid: std::process::id(),
+                },
+            )
             .and_then(|()| self.send_control(link, &Control::Epoch { epoch_ns: epoch }));
         if let Err(e) = started {
             error!("cannot start the run: {e:?}");

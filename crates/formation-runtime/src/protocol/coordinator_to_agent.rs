@@ -42,6 +42,8 @@ pub struct Admitted {
     pub robot: u32,
     /// The instance of the process that runs it.
     pub instance: u64,
+    /// Its process id on its own host (from its hello).
+    pub pid: u32,
 }
 
 /// Coordinator → agents (`ctl`, no history: a newcomer never sees an earlier message).
@@ -54,6 +56,8 @@ pub enum Control {
         members: Vec<Admitted>,
         /// The coordinator's instance.
         coordinator: u64,
+        /// The coordinator's process id on its own host.
+        coordinator_pid: u32,
     },
     /// The agent `instance` claiming `robot` is not admitted, and why (another process already
     /// runs the robot, the run has started, its hello does not match the run).

@@ -35,8 +35,8 @@ use crate::protocol::agent_to_coordinator::{RecMsg, Status, UpMsg, RECORD_STATE_
 use crate::protocol::coordinator_to_agent::{Control, DownMsg, ForceFrame};
 use crate::secret::RunSecret;
 
-/// Version of this layout.
-pub const WIRE_VERSION: u8 = 1;
+/// Version of this layout (2: the start names every admitted process's pid).
+pub const WIRE_VERSION: u8 = 2;
 /// Magic bytes of every frame.
 pub const MAGIC: [u8; 2] = *b"FM";
 /// Header length.
