@@ -185,11 +185,7 @@ impl Barrier {
                     violation = Some(("message from an old or far-future round", msg));
                     return Flow::Done;
                 }
-                if peers.is_complete() {
-                    Flow::Done
-                } else {
-                    Flow::Continue
-                }
+                Flow::done_when(peers.is_complete())
             })?;
         }
         if let Some((what, msg)) = violation {

@@ -135,11 +135,7 @@ impl StarHub {
             }
             current[i] = Some(msg);
             peers.mark_done(i);
-            if peers.is_complete() {
-                Flow::Done
-            } else {
-                Flow::Continue
-            }
+            Flow::done_when(peers.is_complete())
         })?;
         if let Some((what, msg)) = violation {
             return Err(BarrierError::Protocol { round, what, msg });

@@ -204,6 +204,17 @@ pub enum Flow {
     Done,
 }
 
+impl Flow {
+    /// [`Flow::Done`] once `done` holds, else [`Flow::Continue`].
+    pub fn done_when(done: bool) -> Self {
+        if done {
+            Flow::Done
+        } else {
+            Flow::Continue
+        }
+    }
+}
+
 /// A typed, all-to-all publish-subscribe endpoint of one run: the iceoryx2 service
 /// `formation/<run>/<topic>` with this process's publisher and subscriber, plus the event
 /// service of the same name with this process's notifier and listener (used to wake blocked
