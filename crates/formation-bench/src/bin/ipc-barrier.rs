@@ -357,14 +357,15 @@ fn star_child(args: &Args, run: &RunId, me: u32) -> u8 {
     let mut options = TopicOptions::new(Limits::for_ports(1, 1)).wait(args.wait);
     options.liveness_interval = args.liveness;
     options.notify = args.notify;
+    // One process is one of the two; boxed, since a leaf holds three times a hub's bytes.
     enum End {
-        Hub(StarHub),
-        Leaf(StarLeaf),
+        Hub(Box<StarHub>),
+        Leaf(Box<StarLeaf>),
     }
     let end = if me == 0 {
-        StarHub::new(&participant, leaves, options).map(End::Hub)
+        StarHub::new(&participant, leaves, options).map(|h| End::Hub(Box::new(h)))
     } else {
-        StarLeaf::new(&participant, leaves, options).map(End::Leaf)
+        StarLeaf::new(&participant, leaves, options).map(|l| End::Leaf(Box::new(l)))
     };
     let mut end = match end {
         Ok(e) => e,

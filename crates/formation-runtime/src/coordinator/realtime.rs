@@ -93,7 +93,7 @@ impl Coordinator<'_, '_> {
         let mut mailbox = Mailbox::create(out)?;
         let members: Vec<Admitted> =
             hellos.iter().map(|h| Admitted { robot: h.robot, instance: h.instance, pid: h.pid }).collect();
-        self.learn_pids(link, &hellos);
+        self.learn_pids(link, hellos);
         let epoch = now_ns() + epoch_lead(n).as_nanos() as u64;
         let started = self
             .send_control(
