@@ -14,7 +14,7 @@ use std::time::{Duration, Instant};
 
 use formation_tests::{
     assert_same_as_formation_run, centroid, ch7_case2_with, config, csv_rows, finish, formation_bin,
-    long_scenario, make_certs, processes_with, repo, run_to, serial, summary, unique, Certs, PENALTY_BAND,
+    long_scenario, make_certs, processes_with, repo, run_to, serial, summary, unique, PENALTY_BAND,
     REALTIME_AGREE,
 };
 
@@ -85,8 +85,10 @@ fn namespaces_left(prefix: &str) -> Vec<String> {
         .collect()
 }
 
-/// The launcher's mutual-TLS flags for the team's certificate.
-fn tls_args(certs: &Certs) -> String {
+/// The launcher's mutual-TLS flags, with a CA and a certificate for the coordinator's address
+/// made in `dir`.
+fn team_tls(dir: &Path) -> String {
+    let certs = make_certs(dir, &["169.254.100.1"]);
     format!(
         "--tls-ca {} --tls-cert {} --tls-key {}",
         certs.ca.display(),
@@ -110,8 +112,7 @@ fn ch7_case2_across_namespaces_equals_formation_run_under_every_method() {
     }
     let _s = serial();
     let work = work();
-    let certs = make_certs(work.path(), &["169.254.100.1"]);
-    let tls = tls_args(&certs);
+    let tls = team_tls(work.path());
     let s = config("ch7-case2.toml");
     for method in ["lagrange", "penalty", "projection"] {
         let prefix = format!("fe{}{}", &method[..1], std::process::id() % 10_000);
@@ -143,8 +144,7 @@ fn a_realtime_run_across_namespaces_agrees_with_the_sampled_model() {
     }
     let _s = serial();
     let work = work();
-    let certs = make_certs(work.path(), &["169.254.100.1"]);
-    let tls = format!("--clock realtime {}", tls_args(&certs));
+    let tls = format!("--clock realtime {}", team_tls(work.path()));
     let s = ch7_case2_with(work.path(), "agree", None, REALTIME_AGREE);
     let sampled = work.path().join("sampled");
     let (st, _, err) = run_to(

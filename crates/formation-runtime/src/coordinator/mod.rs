@@ -336,13 +336,8 @@ impl<'s, 'b> Coordinator<'s, 'b> {
             return self.run_realtime(link, method, kind, out, &hellos);
         }
         let mut traj = TrajectoryWriter::for_problem(out, &self.sc.names, &self.sc.problem)?;
-        let members: Vec<Admitted> =
-            hellos.iter().map(|h| Admitted { robot: h.robot, instance: h.instance, pid: h.pid }).collect();
-        self.learn_pids(link, &hellos);
-        if let Err(e) = self.send_control(
-            link,
-            &Control::Start { members, coordinator: self.me.instance, coordinator_pid: std::process::id() },
-        ) {
+        let start = self.admit(link, &hellos);
+        if let Err(e) = self.send_control(link, &start) {
             error!("cannot start the run: {e:?}");
             return Ok(EXIT_PEER);
         }
@@ -613,13 +608,17 @@ impl<'s, 'b> Coordinator<'s, 'b> {
         Ok(())
     }
 
-    /// Tells the transport every admitted agent's pid ([`Link::learn_pid`]).
+    /// The start that admits the agents of `hellos`, after telling the transport each one's
+    /// pid ([`Link::learn_pid`]); lock-step and real-time runs start alike.
     ///
     /// [`Link::learn_pid`]: crate::transport::Link::learn_pid
-    fn learn_pids(&self, link: &mut dyn CoordinatorLink, hellos: &[Hello]) {
+    fn admit(&self, link: &mut dyn CoordinatorLink, hellos: &[Hello]) -> Control {
         for h in hellos {
             link.learn_pid(Member { role: Role::Agent(h.robot), instance: h.instance }, h.pid);
         }
+        let members =
+            hellos.iter().map(|h| Admitted { robot: h.robot, instance: h.instance, pid: h.pid }).collect();
+        Control::Start { members, coordinator: self.me.instance, coordinator_pid: std::process::id() }
     }
 
     /// "robot k (name): <what> (last complete step s, t = …)": a peer lost mid-run.

@@ -30,7 +30,7 @@ use crate::output::{
 };
 use crate::protocol::agent_to_coordinator::{Hello, LoopReport, Status};
 use crate::protocol::control::Request;
-use crate::protocol::coordinator_to_agent::{Admitted, Control, ForceFrame};
+use crate::protocol::coordinator_to_agent::{Control, ForceFrame};
 use crate::realtime::clock::{now_ns, sleep_until, Schedule};
 use crate::realtime::control::{CoordinatorModel, Event, Plant, Start};
 use crate::realtime::network::Held;
@@ -91,19 +91,10 @@ impl Coordinator<'_, '_> {
             }
         };
         let mut mailbox = Mailbox::create(out)?;
-        let members: Vec<Admitted> =
-            hellos.iter().map(|h| Admitted { robot: h.robot, instance: h.instance, pid: h.pid }).collect();
-        self.learn_pids(link, hellos);
+        let start = self.admit(link, hellos);
         let epoch = now_ns() + epoch_lead(n).as_nanos() as u64;
         let started = self
-            .send_control(
-                link,
-                &Control::Start {
-                    members,
-                    coordinator: self.me.instance,
-                    coordinator_pid: std::process::id(),
-                },
-            )
+            .send_control(link, &start)
             .and_then(|()| self.send_control(link, &Control::Epoch { epoch_ns: epoch }));
         if let Err(e) = started {
             error!("cannot start the run: {e:?}");
