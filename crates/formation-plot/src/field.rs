@@ -16,8 +16,7 @@ use super::color::{contour_color, robot_color, Rgb, INK, OBSTACLE_EDGE, OBSTACLE
 use super::contour::Grid;
 use super::frame::{de, draw_frame, FrameSpec};
 use super::legend::Occupied;
-use super::render::{write_svg_png, Figure, Scale};
-use super::stroke::draw_lines;
+use super::render::{px, stroke, write_svg_png, Figure};
 
 /// What a marked critical point is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -95,7 +94,7 @@ impl Figure for FieldFigure<'_, '_> {
         (900, 900)
     }
 
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, s: Scale) -> Result<()> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<()> {
         let p = self.0;
         let ([x0, x1], [y0, y1]) = p.bounds;
         let spec = FrameSpec {
@@ -109,7 +108,7 @@ impl Figure for FieldFigure<'_, '_> {
             equal_aspect: true,
             grid: false,
         };
-        let mut frame = draw_frame(root, &spec, s)?;
+        let mut frame = draw_frame(root, &spec)?;
         let view = frame.view;
         let ppu = frame.px_per_unit;
 
@@ -128,19 +127,19 @@ impl Figure for FieldFigure<'_, '_> {
         let levels = grid.quantile_levels(LEVELS);
         let n = levels.len();
         for (k, &level) in levels.iter().enumerate() {
-            let style = contour_color(k as f64 / (n.max(2) - 1) as f64).stroke_width(s.stroke(1.0));
+            let style = contour_color(k as f64 / (n.max(2) - 1) as f64).stroke_width(stroke(1.0));
             let lines: Vec<Vec<Pt>> = grid
                 .contour(level)
                 .into_iter()
                 .flat_map(|l| clip_polyline(l, &view))
-                .map(|l| thin(l, ppu, s.k))
+                .map(|l| thin(l, ppu, 1.0))
                 .collect();
-            draw_lines(root, &mut frame, &lines, style, s)?;
+            frame.draw_lines(&lines, style)?;
         }
 
         if wr > 0.0 && wr.is_finite() {
             let pieces = clip_polyline(circle(wc, wr, 360), &view);
-            draw_lines(root, &mut frame, &pieces, INK.stroke_width(s.stroke(1.5)), s)?;
+            frame.draw_lines(&pieces, INK.stroke_width(stroke(1.5)))?;
             frame.occupied.extend(pieces.into_iter().map(|line| Occupied { line, weight: 1 }));
         }
         for &(c, r) in p.obstacles {
@@ -152,12 +151,12 @@ impl Figure for FieldFigure<'_, '_> {
             let mut ring = poly;
             ring.push(ring[0]);
             let ring = vec![ring];
-            draw_lines(root, &mut frame, &ring, OBSTACLE_EDGE.stroke_width(s.stroke(1.0)), s)?;
+            frame.draw_lines(&ring, OBSTACLE_EDGE.stroke_width(stroke(1.0)))?;
             frame.occupied.extend(ring.into_iter().map(|line| Occupied { line, weight: 5 }));
         }
 
         // Robots, labelled for the legend.
-        let r = s.px(5.0);
+        let r = px(5.0);
         for (k, (name, q)) in p.robots.iter().enumerate() {
             let color = robot_color(k);
             let q = (q[0], q[1]);
@@ -167,7 +166,7 @@ impl Figure for FieldFigure<'_, '_> {
                 .draw_series(dots)
                 .map_err(de)?
                 .label(format!("robot {name}"))
-                .legend(move |(x, y)| Circle::new((x + s.px(11.0), y), r, color.filled()));
+                .legend(move |(x, y)| Circle::new((x + px(11.0), y), r, color.filled()));
             frame.labels.push(format!("robot {name}"));
             frame.occupied.push(Occupied { line: vec![q], weight: 10 });
         }
@@ -184,13 +183,13 @@ impl Figure for FieldFigure<'_, '_> {
                 .map(|(q, _)| (q[0], q[1]))
                 .filter(|&q| view.contains(q))
                 .collect();
-            let (shape, fill, edge) = marker(kind, s);
+            let (shape, fill, edge) = marker(kind);
             let pieces = move || {
                 let mut ring = shape.clone();
                 ring.push(shape[0]);
                 (
                     Polygon::new(shape.clone(), fill.filled()),
-                    PathElement::new(ring, edge.stroke_width(s.stroke(1.0))),
+                    PathElement::new(ring, edge.stroke_width(stroke(1.0))),
                 )
             };
             let series = frame
@@ -200,7 +199,7 @@ impl Figure for FieldFigure<'_, '_> {
                     EmptyElement::at(q) + a + b
                 }))
                 .map_err(de)?;
-            let dx = s.px(11.0);
+            let dx = px(11.0);
             series.label(kind.label()).legend(move |(x, y)| {
                 let (a, b) = pieces();
                 EmptyElement::at((x + dx, y)) + a + b
@@ -209,16 +208,16 @@ impl Figure for FieldFigure<'_, '_> {
             frame.occupied.extend(at.into_iter().map(|q| Occupied { line: vec![q], weight: 20 }));
         }
 
-        frame.draw_box(root, s)?;
-        frame.draw_legend(s)?;
+        frame.draw_box(root)?;
+        frame.draw_legend()?;
         Ok(())
     }
 }
 
 /// A marker's outline (pixel offsets about its point), fill and edge colours.
-fn marker(kind: PointKind, s: Scale) -> (Vec<(i32, i32)>, Rgb, Rgb) {
+fn marker(kind: PointKind) -> (Vec<(i32, i32)>, Rgb, Rgb) {
     let poly = |r: f64, pts: &[(f64, f64)]| -> Vec<(i32, i32)> {
-        pts.iter().map(|&(x, y)| ((x * r * s.k).round() as i32, (y * r * s.k).round() as i32)).collect()
+        pts.iter().map(|&(x, y)| ((x * r).round() as i32, (y * r).round() as i32)).collect()
     };
     let regular = |n: usize, r: f64, phase: f64, inner: Option<f64>| -> Vec<(f64, f64)> {
         let m = if inner.is_some() { 2 * n } else { n };

@@ -2,19 +2,19 @@
 //! around the plotting area (the legend is in `legend.rs`).
 
 use anyhow::{anyhow, Result};
-use plotters::chart::{ChartBuilder, ChartContext};
+use plotters::chart::{ChartBuilder, ChartContext, SeriesAnno};
 use plotters::coord::Shift;
 use plotters::element::{PathElement, Text};
 use plotters::prelude::Cartesian2d;
 use plotters::prelude::{DrawingArea, DrawingAreaErrorKind, DrawingBackend};
 use plotters::style::text_anchor::{HPos, Pos, VPos};
-use plotters::style::{Color, WHITE};
+use plotters::style::{Color, ShapeStyle, WHITE};
 
 use super::axis::{Axis, AxisCoord, Span};
-use super::clip::ViewBox;
+use super::clip::{Pt, ViewBox};
 use super::color::{GRID, GRID_MINOR, INK};
 use super::legend::Occupied;
-use super::render::Scale;
+use super::render::{stroke, text};
 
 /// Font sizes in pixels per em at the figure's nominal size.
 pub(crate) const TITLE_EM: f64 = 20.0;
@@ -74,19 +74,18 @@ fn max_ticks(len_px: f64, per_tick_px: f64) -> usize {
 pub(crate) fn draw_frame<'a, DB: DrawingBackend>(
     root: &'a DrawingArea<DB, Shift>,
     spec: &FrameSpec,
-    s: Scale,
 ) -> Result<Frame<'a, DB>> {
     root.fill(&WHITE).map_err(de)?;
     let (w, h) = root.dim_in_pixel();
     let (w, h) = (f64::from(w), f64::from(h));
 
-    let title_h = s.k * (TITLE_TOP + TITLE_EM * 1.25 + 10.0);
+    let title_h = TITLE_TOP + TITLE_EM * 1.25 + 10.0;
 
-    let tick_style = s.text(TICK_EM, INK);
-    let label_style = s.text(LABEL_EM, INK);
+    let tick_style = text(TICK_EM, INK);
+    let label_style = text(LABEL_EM, INK);
     let label_dist = 2.0 * TICK_LEN;
-    let x_area = s.k * (label_dist + TICK_EM * 1.25 + 8.0 + LABEL_EM * 1.25 + 2.0);
-    let (ml, mr, mb) = (s.k * MARGIN_LEFT, s.k * MARGIN_RIGHT, s.k * MARGIN_BOTTOM);
+    let x_area = label_dist + TICK_EM * 1.25 + 8.0 + LABEL_EM * 1.25 + 2.0;
+    let (ml, mr, mb) = (MARGIN_LEFT, MARGIN_RIGHT, MARGIN_BOTTOM);
     let avail_h = (h - title_h - mb - x_area).max(1.0);
 
     // The y label area depends on the y tick labels, which depend on the plot's height, which
@@ -96,10 +95,10 @@ pub(crate) fn draw_frame<'a, DB: DrawingBackend>(
         for l in axis.labels() {
             widest = widest.max(root.estimate_text_size(l, &tick_style).map_err(de)?.0);
         }
-        Ok(s.k * (label_dist + 10.0 + LABEL_EM * 1.25 + 2.0) + f64::from(widest))
+        Ok(label_dist + 10.0 + LABEL_EM * 1.25 + 2.0 + f64::from(widest))
     };
     let (mut x, mut y) = (spec.x, spec.y);
-    let mut y_axis = Axis::new(y, spec.log_y, max_ticks(avail_h, 70.0 * s.k));
+    let mut y_axis = Axis::new(y, spec.log_y, max_ticks(avail_h, 70.0));
     let mut y_area = y_area_for(&y_axis)?;
     let mut boxed = (0.0, 0.0, 0.0, 0.0); // extra left, right, top, bottom
     let mut plot = (1.0, 1.0);
@@ -124,14 +123,14 @@ pub(crate) fn draw_frame<'a, DB: DrawingBackend>(
             boxed = (ex / 2.0, ex - ex / 2.0, ey / 2.0, ey - ey / 2.0);
             plot = (bw, bh);
         }
-        y_axis = Axis::new(y, spec.log_y, max_ticks(plot.1, 70.0 * s.k));
+        y_axis = Axis::new(y, spec.log_y, max_ticks(plot.1, 70.0));
         let wanted = y_area_for(&y_axis)?;
         if (wanted - y_area).abs() < 1.0 {
             break;
         }
         y_area = wanted;
     }
-    let x_axis = Axis::new(x, spec.log_x, max_ticks(plot.0, 110.0 * s.k));
+    let x_axis = Axis::new(x, spec.log_x, max_ticks(plot.0, 110.0));
 
     let px = |v: f64| v.round().max(0.0) as u32;
     let mut chart = ChartBuilder::on(root)
@@ -147,14 +146,14 @@ pub(crate) fn draw_frame<'a, DB: DrawingBackend>(
     let mut mesh = chart.configure_mesh();
     mesh.x_labels(x_axis.ticks.len().max(1))
         .y_labels(y_axis.ticks.len().max(1))
-        .bold_line_style(GRID.stroke_width(s.stroke(1.0)))
-        .light_line_style(GRID_MINOR.stroke_width(s.stroke(1.0)))
-        .axis_style(INK.stroke_width(s.stroke(1.0)))
+        .bold_line_style(GRID.stroke_width(stroke(1.0)))
+        .light_line_style(GRID_MINOR.stroke_width(stroke(1.0)))
+        .axis_style(INK.stroke_width(stroke(1.0)))
         .label_style(tick_style.clone())
         .axis_desc_style(label_style)
         .x_desc(spec.x_label)
         .y_desc(spec.y_label)
-        .set_all_tick_mark_size(s.px(TICK_LEN));
+        .set_all_tick_mark_size(px(TICK_LEN));
     if !spec.grid {
         mesh.disable_mesh();
     }
@@ -162,11 +161,11 @@ pub(crate) fn draw_frame<'a, DB: DrawingBackend>(
 
     // The title centred over the plotting area, as far inside the figure as it has to be.
     let (xr, yr) = chart.plotting_area().get_pixel_range();
-    let title_style = s.text(TITLE_EM, INK).pos(Pos::new(HPos::Center, VPos::Top));
+    let title_style = text(TITLE_EM, INK).pos(Pos::new(HPos::Center, VPos::Top));
     let title_w = f64::from(root.estimate_text_size(spec.title, &title_style).map_err(de)?.0);
     let centre = f64::from(xr.start + xr.end) / 2.0;
     let centre = centre.min(w - title_w / 2.0 - ml).max(title_w / 2.0 + ml);
-    let top = f64::from(yr.start) - title_h + s.k * TITLE_TOP;
+    let top = f64::from(yr.start) - title_h + TITLE_TOP;
     root.draw(&Text::new(spec.title.to_string(), (centre as i32, top as i32), title_style)).map_err(de)?;
 
     let (pw, ph) = chart.plotting_area().dim_in_pixel();
@@ -181,12 +180,22 @@ fn widen(span: Span, len: f64) -> Span {
 }
 
 impl<'a, DB: DrawingBackend + 'a> Frame<'a, DB> {
+    /// Draws `lines` (plot coordinates, already clipped) in `style`, one polyline each, and
+    /// returns the series for its legend entry.
+    pub fn draw_lines<'c>(
+        &'c mut self,
+        lines: &[Vec<Pt>],
+        style: ShapeStyle,
+    ) -> Result<&'c mut SeriesAnno<'a, DB>> {
+        self.chart.draw_series(lines.iter().map(|l| PathElement::new(l.clone(), style))).map_err(de)
+    }
+
     /// The top and right sides of the box around the plotting area (plotters draws the
     /// bottom and left axes), drawn last so that the data stays inside.
-    pub fn draw_box(&self, root: &DrawingArea<DB, Shift>, s: Scale) -> Result<()> {
+    pub fn draw_box(&self, root: &DrawingArea<DB, Shift>) -> Result<()> {
         let (xr, yr) = self.chart.plotting_area().get_pixel_range();
         let (x0, x1, y0, y1) = (xr.start - 1, xr.end, yr.start - 1, yr.end);
-        let style = INK.stroke_width(s.stroke(1.0));
+        let style = INK.stroke_width(stroke(1.0));
         root.draw(&PathElement::new(vec![(x0, y0), (x1, y0), (x1, y1)], style)).map_err(de)
     }
 }

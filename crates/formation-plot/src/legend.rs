@@ -11,7 +11,7 @@ use super::axis::Span;
 use super::clip::{Pt, ViewBox};
 use super::color::INK;
 use super::frame::{de, Frame, LEGEND_EM};
-use super::render::Scale;
+use super::render::{px, stroke, text};
 
 /// plotters' legend layout: the box's fixed offset from the plotting area's edge, and the
 /// box's inner margin and sample width (nominal pixels).
@@ -28,26 +28,26 @@ pub(crate) struct Occupied {
 
 impl<'a, DB: DrawingBackend + 'a> Frame<'a, DB> {
     /// Draws the legend of the labelled series, if any were labelled.
-    pub fn draw_legend(&mut self, s: Scale) -> Result<()> {
+    pub fn draw_legend(&mut self) -> Result<()> {
         if self.labels.is_empty() {
             return Ok(());
         }
-        let font = s.text(LEGEND_EM, INK);
+        let font = text(LEGEND_EM, INK);
         let mut text = MultiLineText::<(i32, i32), &str>::new((0, 0), &font);
         for l in &self.labels {
             text.push_line(l.as_str());
         }
         let (tw, th) = text.estimate_dimension().unwrap_or((0, 0));
-        let size = (f64::from(tw) + s.k * (SAMPLE + 2.0 * MARGIN), f64::from(th) + s.k * 2.0 * MARGIN);
+        let size = (f64::from(tw) + (SAMPLE + 2.0 * MARGIN), f64::from(th) + 2.0 * MARGIN);
         let pos = self.best_place(size);
         self.chart
             .configure_series_labels()
             .position(pos)
-            .margin(s.px(MARGIN))
-            .legend_area_size(s.px(SAMPLE))
+            .margin(px(MARGIN))
+            .legend_area_size(px(SAMPLE))
             .label_font(font.clone())
             .background_style(WHITE.filled())
-            .border_style(INK.stroke_width(s.stroke(1.0)))
+            .border_style(INK.stroke_width(stroke(1.0)))
             .draw()
             .map_err(de)
     }

@@ -2,9 +2,8 @@
 //! and line plots of time series (formation error, condition numbers, …).
 //!
 //! Every figure is written twice from one drawing: `<stem>.svg` (text as `<text>`) and
-//! `<stem>.png` (text rasterised with the DejaVu Sans font embedded in the binary, so nothing
-//! is looked up on the system at run time). The PNG is drawn at twice its size and averaged
-//! down, which anti-aliases lines, fills and text.
+//! `<stem>.png`, that SVG rendered by resvg with the DejaVu Sans font embedded in the binary (so
+//! nothing is looked up on the system at run time).
 //!
 //! The functions are pure functions of their inputs: bad data (NaN, infinities, empty or
 //! constant series, a single point, huge ranges) is skipped or padded, never a panic.
@@ -19,7 +18,6 @@ mod frame;
 mod legend;
 mod lines;
 mod render;
-mod stroke;
 pub mod surface;
 mod workspace;
 

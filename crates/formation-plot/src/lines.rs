@@ -13,8 +13,7 @@ use super::clip::{clip_polyline, thin, Pt};
 use super::color::Rgb;
 use super::frame::{de, draw_frame, FrameSpec};
 use super::legend::Occupied;
-use super::render::{write_svg_png, Figure, Scale};
-use super::stroke::draw_lines;
+use super::render::{px, stroke, write_svg_png, Figure};
 use super::Series;
 
 /// A line plot. See [`lines`].
@@ -75,7 +74,7 @@ impl Figure for LineFigure<'_, '_> {
         (1000, 600)
     }
 
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, s: Scale) -> Result<()> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<()> {
         let p = self.0;
         let prepared: Vec<Prepared> = p.series.iter().map(|se| prepare(se, p.log_x, p.log_y)).collect();
         let all =
@@ -95,16 +94,16 @@ impl Figure for LineFigure<'_, '_> {
             equal_aspect: false,
             grid: true,
         };
-        let mut frame = draw_frame(root, &spec, s)?;
+        let mut frame = draw_frame(root, &spec)?;
         let view = frame.view;
         let ppu = frame.px_per_unit;
-        let style = |c: Rgb| c.stroke_width(s.stroke(2.0));
-        let sample = s.px(22.0);
+        let style = |c: Rgb| c.stroke_width(stroke(2.0));
+        let sample = px(22.0);
         for (series, prep) in p.series.iter().zip(&prepared) {
             let color = series.color;
             let pieces: Vec<Vec<Pt>> = clip_polyline(prep.points.iter().copied(), &view)
                 .into_iter()
-                .map(|l| thin(l, ppu, s.k))
+                .map(|l| thin(l, ppu, 1.0))
                 .collect();
             let label = if prep.drawable > 0 {
                 series.label.clone()
@@ -113,7 +112,8 @@ impl Figure for LineFigure<'_, '_> {
             } else {
                 format!("{} (no data)", series.label)
             };
-            draw_lines(root, &mut frame, &pieces, style(color), s)?
+            frame
+                .draw_lines(&pieces, style(color))?
                 .label(label.clone())
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + sample, y)], style(color)));
             frame.labels.push(label);
@@ -127,13 +127,13 @@ impl Figure for LineFigure<'_, '_> {
                 .collect();
             frame
                 .chart
-                .draw_series(lonely.iter().map(|&q| Circle::new(q, s.px(3.5), color.filled())))
+                .draw_series(lonely.iter().map(|&q| Circle::new(q, px(3.5), color.filled())))
                 .map_err(de)?;
             frame.occupied.extend(lonely.into_iter().map(|q| Occupied { line: vec![q], weight: 1 }));
         }
-        frame.draw_box(root, s)?;
+        frame.draw_box(root)?;
         if p.series.len() > 1 {
-            frame.draw_legend(s)?;
+            frame.draw_legend()?;
         }
         Ok(())
     }

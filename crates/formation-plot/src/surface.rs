@@ -7,17 +7,16 @@
 
 use std::path::Path;
 
-use anyhow::{anyhow, Context, Result};
+use anyhow::{Context, Result};
 use plotters::element::{Circle, PathElement, Polygon, Text};
-use plotters::prelude::{BitMapBackend, DrawingBackend, IntoDrawingArea};
+use plotters::prelude::DrawingBackend;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use plotters::style::{Color, WHITE};
 
 use super::color::{contour_color, Rgb, INK};
 use super::field::PointKind;
-use super::font;
 use super::frame::{de, TICK_EM, TITLE_EM};
-use super::render::{halve, Scale};
+use super::render::{px, stroke, svg_string, text, write_png};
 
 /// The figure. See [`surface`].
 #[derive(Clone, Copy)]
@@ -42,40 +41,27 @@ const SPOKES: usize = 144;
 pub const RIM: f64 = 0.96;
 const SIZE: (u32, u32) = (900, 760);
 
-/// Writes the figure to `png` (900 × 760 px, drawn at twice the size and averaged down).
+/// Writes the figure to `png` (900 × 760 px).
 pub fn surface(plot: &SurfacePlot, png: &Path) -> Result<()> {
-    font::ensure_registered()?;
-    let (w, h) = SIZE;
-    let (bw, bh) = (2 * w, 2 * h);
-    let mut big = vec![255u8; 3 * bw as usize * bh as usize];
-    {
-        let root = BitMapBackend::with_buffer(&mut big, (bw, bh)).into_drawing_area();
-        draw(plot, &root, Scale { k: 2.0, raster: true })
-            .with_context(|| format!("cannot draw {}", png.display()))?;
-        root.present().map_err(|e| anyhow!("cannot draw {}: {e}", png.display()))?;
-    }
-    let small = halve(&big, bw as usize, bh as usize);
-    let mut out = BitMapBackend::new(png, (w, h));
-    out.blit_bitmap((0, 0), (w, h), &small).map_err(|e| anyhow!("cannot draw {}: {e}", png.display()))?;
-    out.present().map_err(|e| anyhow!("cannot write {}: {e}", png.display()))?;
-    Ok(())
+    let svg = svg_string(SIZE, |root| draw(plot, root))
+        .with_context(|| format!("cannot draw {}", png.display()))?;
+    write_png(&svg, png)
 }
 
 fn draw<DB: DrawingBackend>(
     p: &SurfacePlot,
     root: &plotters::prelude::DrawingArea<DB, plotters::coord::Shift>,
-    s: Scale,
 ) -> Result<()> {
     root.fill(&WHITE).map_err(de)?;
     let (c, r0) = p.domain;
     let r0 = if r0 > 0.0 && r0.is_finite() { r0 } else { 1.0 };
     let (x0, x1, y0, y1) = (c[0] - r0, c[0] + r0, c[1] - r0, c[1] + r0);
     let (w, _) = root.dim_in_pixel();
-    let title_style = s.text(TITLE_EM, INK).pos(Pos::new(HPos::Center, VPos::Top));
-    root.draw(&Text::new(p.title.to_string(), (w as i32 / 2, s.px(12.0)), title_style)).map_err(de)?;
-    let area = root.margin(s.px(50.0), s.px(10.0), s.px(10.0), s.px(10.0));
+    let title_style = text(TITLE_EM, INK).pos(Pos::new(HPos::Center, VPos::Top));
+    root.draw(&Text::new(p.title.to_string(), (w as i32 / 2, px(12.0)), title_style)).map_err(de)?;
+    let area = root.margin(px(50.0), px(10.0), px(10.0), px(10.0));
     let mut chart = plotters::chart::ChartBuilder::on(&area)
-        .margin(s.px(10.0))
+        .margin(px(10.0))
         .build_cartesian_3d(x0..x1, 0.0..1.0, y0..y1)
         .map_err(de)?;
     chart.with_projection(|mut pb| {
@@ -83,18 +69,18 @@ fn draw<DB: DrawingBackend>(
         pb.scale = 0.8;
         pb.into_matrix()
     });
-    let label = s.text(TICK_EM, INK);
+    let label = text(TICK_EM, INK);
     chart
         .configure_axes()
         .label_style(label)
-        .light_grid_style(Rgb(235, 235, 235).stroke_width(s.stroke(1.0)))
-        .bold_grid_style(Rgb(205, 205, 205).stroke_width(s.stroke(1.0)))
+        .light_grid_style(Rgb(235, 235, 235).stroke_width(stroke(1.0)))
+        .bold_grid_style(Rgb(205, 205, 205).stroke_width(stroke(1.0)))
         .axis_panel_style(Rgb(248, 248, 248).filled())
         .max_light_lines(1)
         .x_labels(6)
         .y_labels(6)
         .z_labels(6)
-        .tick_size(s.px(6.0))
+        .tick_size(px(6.0))
         .x_formatter(&|v| format!("x {v}"))
         .y_formatter(&|v| format!("{v:.1}"))
         .z_formatter(&|v| format!("y {v}"))
@@ -144,12 +130,17 @@ fn draw<DB: DrawingBackend>(
     // Back to front (plotters' depth grows away from the viewer), each cell with its share of
     // the mesh lines so that hidden lines stay hidden.
     items.sort_by_key(|c| std::cmp::Reverse(c.0));
-    let edge = Rgb(40, 40, 40).mix(0.3).stroke_width(s.stroke(1.0));
+    let edge = Rgb(40, 40, 40).mix(0.3).stroke_width(stroke(1.0));
     let (ring_every, spoke_every) = (nr / 10, na / 24);
     for (_, item) in &items {
         match *item {
             Item::Cell { ij: (k, m), quad, mean } => {
-                chart.draw_series([Polygon::new(quad.to_vec(), contour_color(mean).filled())]).map_err(de)?;
+                let color = contour_color(mean);
+                chart.draw_series([Polygon::new(quad.to_vec(), color.filled())]).map_err(de)?;
+                // The cell's edge in its own colour: anti-aliased fills of abutting cells each
+                // leave their shared edge half covered, which shows as a light hairline.
+                let ring = vec![quad[0], quad[1], quad[2], quad[3], quad[0]];
+                chart.draw_series([PathElement::new(ring, color.stroke_width(1))]).map_err(de)?;
                 let mut lines = vec![];
                 if m % spoke_every == 0 {
                     lines.push(vec![quad[0], quad[3]]);
@@ -170,10 +161,10 @@ fn draw<DB: DrawingBackend>(
                     PointKind::Maximum => Rgb(190, 0, 190),
                     PointKind::Degenerate => Rgb(240, 130, 0),
                 };
-                let r = s.px(if kind == PointKind::Saddle { 5.0 } else { 7.0 });
+                let r = px(if kind == PointKind::Saddle { 5.0 } else { 7.0 });
                 chart
                     .draw_series([
-                        Circle::new(at, r + s.px(1.5), WHITE.filled()),
+                        Circle::new(at, r + px(1.5), WHITE.filled()),
                         Circle::new(at, r, color.filled()),
                     ])
                     .map_err(de)?;

@@ -16,8 +16,7 @@ use super::color::{contour_color, robot_color, Rgb, INK, OBSTACLE_EDGE, OBSTACLE
 use super::contour::Grid;
 use super::frame::{de, draw_frame, Frame, FrameSpec, TICK_EM};
 use super::legend::Occupied;
-use super::render::{write_svg_png, Figure, Scale};
-use super::stroke::draw_lines;
+use super::render::{px, stroke, text, write_svg_png, Figure};
 use super::Series;
 
 /// An obstacle, drawn filled grey to scale.
@@ -119,7 +118,7 @@ impl Figure for WorkspaceFigure<'_, '_> {
         (900, 900)
     }
 
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, s: Scale) -> Result<()> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<()> {
         let p = self.0;
         let ([x0, x1], [y0, y1]) = p.bounds;
         let spec = FrameSpec {
@@ -133,33 +132,33 @@ impl Figure for WorkspaceFigure<'_, '_> {
             equal_aspect: true,
             grid: false,
         };
-        let mut frame = draw_frame(root, &spec, s)?;
+        let mut frame = draw_frame(root, &spec)?;
         let view = frame.view;
         let ppu = frame.px_per_unit;
-        let tol = s.k; // one nominal pixel
+        let tol = 1.0; // one pixel
 
         if let Some(f) = p.contours {
             let grid = Grid::sample_view(f, view, GRID_NODES);
             let levels = grid.quantile_levels(LEVELS);
             let n = levels.len();
             for (k, &level) in levels.iter().enumerate() {
-                let style = contour_color(k as f64 / (n.max(2) - 1) as f64).stroke_width(s.stroke(1.0));
+                let style = contour_color(k as f64 / (n.max(2) - 1) as f64).stroke_width(stroke(1.0));
                 let lines: Vec<Vec<Pt>> = grid
                     .contour(level)
                     .into_iter()
                     .flat_map(|l| clip_polyline(l, &view))
                     // Crumbs (where the level grazes the edge of the field's domain) are noise.
-                    .filter(|l| l.first() == l.last() || length_px(l, ppu) >= MIN_CONTOUR_PX * s.k)
+                    .filter(|l| l.first() == l.last() || length_px(l, ppu) >= MIN_CONTOUR_PX)
                     .map(|l| thin(l, ppu, tol))
                     .collect();
-                draw_lines(root, &mut frame, &lines, style, s)?;
+                frame.draw_lines(&lines, style)?;
             }
         }
 
         if let Some((c, r)) = p.workspace_disc {
             if r > 0.0 && r.is_finite() {
                 let pieces = clip_polyline(circle(c, r, 360), &view);
-                draw_lines(root, &mut frame, &pieces, INK.stroke_width(s.stroke(1.2)), s)?;
+                frame.draw_lines(&pieces, INK.stroke_width(stroke(1.2)))?;
                 frame.occupied.extend(pieces.into_iter().map(|line| Occupied { line, weight: 1 }));
             }
         }
@@ -170,13 +169,13 @@ impl Figure for WorkspaceFigure<'_, '_> {
             let u = (k + 1) as f64 / n_snap as f64;
             let fill = mix(OBSTACLE_FILL, Rgb(255, 255, 255), 0.75 * (1.0 - u));
             for o in snap {
-                if !draw_obstacle(root, &mut frame, o, fill, 0.8, 3, s)? {
+                if !draw_obstacle(&mut frame, o, fill, 0.8, 3)? {
                     continue;
                 }
                 if let (Some(t), Some(c)) =
                     (p.snapshot_times.get(k), o.center().filter(|&c| view.contains(c)))
                 {
-                    let style = s.text(TICK_EM, INK).pos(Pos::new(HPos::Center, VPos::Center));
+                    let style = text(TICK_EM, INK).pos(Pos::new(HPos::Center, VPos::Center));
                     frame
                         .chart
                         .draw_series(std::iter::once(Text::new(format!("{t:.1} s"), c, style)))
@@ -186,11 +185,11 @@ impl Figure for WorkspaceFigure<'_, '_> {
         }
 
         for o in p.obstacles {
-            draw_obstacle(root, &mut frame, o, OBSTACLE_FILL, 1.0, 5, s)?;
+            draw_obstacle(&mut frame, o, OBSTACLE_FILL, 1.0, 5)?;
         }
 
         // Formation polygons, then the robots' positions on them.
-        let edge_style = INK.stroke_width(s.stroke(1.0));
+        let edge_style = INK.stroke_width(stroke(1.0));
         let mut edges = vec![];
         for snap in p.formation_snapshots {
             for &(i, j) in p.snapshot_edges {
@@ -198,7 +197,7 @@ impl Figure for WorkspaceFigure<'_, '_> {
                 edges.extend(clip_polyline([(a[0], a[1]), (b[0], b[1])], &view));
             }
         }
-        draw_lines(root, &mut frame, &edges, edge_style, s)?;
+        frame.draw_lines(&edges, edge_style)?;
         frame.occupied.extend(edges.into_iter().map(|line| Occupied { line, weight: 10 }));
         for (i, snap) in p.formation_snapshots.iter().enumerate() {
             for (k, q) in snap.iter().enumerate() {
@@ -212,10 +211,10 @@ impl Figure for WorkspaceFigure<'_, '_> {
                                 .chart
                                 .draw_series(std::iter::once(
                                     EmptyElement::at(q)
-                                        + Polygon::new(wedge(s.px(8.0), phi), color.filled())
+                                        + Polygon::new(wedge(px(8.0), phi), color.filled())
                                         + PathElement::new(
-                                            closed(wedge(s.px(8.0), phi)),
-                                            INK.stroke_width(s.stroke(0.6)),
+                                            closed(wedge(px(8.0), phi)),
+                                            INK.stroke_width(stroke(0.6)),
                                         ),
                                 ))
                                 .map_err(de)?;
@@ -223,7 +222,7 @@ impl Figure for WorkspaceFigure<'_, '_> {
                         None => {
                             frame
                                 .chart
-                                .draw_series(std::iter::once(Circle::new(q, s.px(3.0), color.filled())))
+                                .draw_series(std::iter::once(Circle::new(q, px(3.0), color.filled())))
                                 .map_err(de)?;
                         }
                     }
@@ -232,37 +231,39 @@ impl Figure for WorkspaceFigure<'_, '_> {
         }
 
         // A moving target's path.
-        let target_style = Rgb(110, 110, 110).stroke_width(s.stroke(1.0));
+        let target_style = Rgb(110, 110, 110).stroke_width(stroke(1.0));
         let target_pieces: Vec<Vec<Pt>> = clip_polyline(p.target_path.iter().copied(), &view)
             .into_iter()
             .map(|l| thin(l, ppu, tol))
             .collect();
         if !target_pieces.is_empty() {
-            draw_lines(root, &mut frame, &target_pieces, target_style, s)?
+            frame
+                .draw_lines(&target_pieces, target_style)?
                 .label("target path")
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + sample_px(s), y)], target_style));
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + sample_px(), y)], target_style));
             frame.labels.push("target path".to_string());
             frame.occupied.extend(target_pieces.into_iter().map(|line| Occupied { line, weight: 5 }));
         }
 
         // Paths, labelled for the legend.
-        let path_style = |c: Rgb| c.stroke_width(s.stroke(1.5));
-        let sample = s.px(22.0);
+        let path_style = |c: Rgb| c.stroke_width(stroke(1.5));
+        let sample = px(22.0);
         for series in p.paths {
             let color = series.color;
             let pieces: Vec<Vec<Pt>> = clip_polyline(series.points.iter().copied(), &view)
                 .into_iter()
                 .map(|l| thin(l, ppu, tol))
                 .collect();
-            draw_lines(root, &mut frame, &pieces, path_style(color), s)?
+            frame
+                .draw_lines(&pieces, path_style(color))?
                 .label(series.label.clone())
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + sample, y)], path_style(color)));
             frame.labels.push(series.label.clone());
             frame.occupied.extend(pieces.into_iter().map(|line| Occupied { line, weight: 10 }));
         }
         // Start and end markers on top of every path.
-        let r = s.px(5.0);
-        let ring = s.stroke(1.5);
+        let r = px(5.0);
+        let ring = stroke(1.5);
         for series in p.paths {
             let finite = |q: &Pt| q.0.is_finite() && q.1.is_finite();
             if let Some(first) = series.points.iter().copied().find(finite).filter(|&q| view.contains(q)) {
@@ -284,7 +285,7 @@ impl Figure for WorkspaceFigure<'_, '_> {
         }
 
         if let Some(t) = p.target.map(|t| (t[0], t[1])).filter(|&t| view.contains(t)) {
-            let star_r = s.px(10.0);
+            let star_r = px(10.0);
             frame
                 .chart
                 .draw_series(std::iter::once(EmptyElement::at(t) + star(star_r, INK.filled())))
@@ -294,7 +295,7 @@ impl Figure for WorkspaceFigure<'_, '_> {
 
         // Legend entries for the markers.
         let none = std::iter::empty::<PathElement<(f64, f64)>>;
-        let dx = s.px(11.0);
+        let dx = px(11.0);
         if !p.paths.is_empty() {
             frame.chart.draw_series(none()).map_err(de)?.label("start").legend(move |(x, y)| {
                 EmptyElement::at((x + dx, y))
@@ -319,7 +320,7 @@ impl Figure for WorkspaceFigure<'_, '_> {
             }
         }
         if p.target.is_some() {
-            let star_legend = s.px(8.0);
+            let star_legend = px(8.0);
             frame
                 .chart
                 .draw_series(none())
@@ -328,9 +329,9 @@ impl Figure for WorkspaceFigure<'_, '_> {
                 .legend(move |(x, y)| EmptyElement::at((x + dx, y)) + star(star_legend, INK.filled()));
             frame.labels.push("target".to_string());
         }
-        frame.draw_box(root, s)?;
+        frame.draw_box(root)?;
         if frame.labels.len() > 1 {
-            frame.draw_legend(s)?;
+            frame.draw_legend()?;
         }
         Ok(())
     }
@@ -339,13 +340,11 @@ impl Figure for WorkspaceFigure<'_, '_> {
 /// Fills obstacle `o`, clipped to the view, in `fill` and outlines it `edge` nominal pixels wide
 /// (legend placement avoids it with `weight`); false if none of it is in view.
 fn draw_obstacle<'a, DB: DrawingBackend + 'a>(
-    root: &DrawingArea<DB, Shift>,
     frame: &mut Frame<'a, DB>,
     o: &Obstacle,
     fill: Rgb,
     edge: f64,
     weight: usize,
-    s: Scale,
 ) -> Result<bool> {
     let poly = clip_polygon(&o.outline(), &frame.view);
     if poly.is_empty() {
@@ -355,7 +354,7 @@ fn draw_obstacle<'a, DB: DrawingBackend + 'a>(
     let mut ring = poly;
     ring.push(ring[0]);
     let ring = vec![ring];
-    draw_lines(root, frame, &ring, OBSTACLE_EDGE.stroke_width(s.stroke(edge)), s)?;
+    frame.draw_lines(&ring, OBSTACLE_EDGE.stroke_width(stroke(edge)))?;
     frame.occupied.extend(ring.into_iter().map(|line| Occupied { line, weight }));
     Ok(true)
 }
@@ -369,8 +368,8 @@ fn length_px(l: &[Pt], (ux, uy): (f64, f64)) -> f64 {
 }
 
 /// Length of a legend's line sample, in backend pixels.
-fn sample_px(s: Scale) -> i32 {
-    s.px(22.0)
+fn sample_px() -> i32 {
+    px(22.0)
 }
 
 /// `a` moved towards `b` by the fraction `f`.

@@ -127,6 +127,56 @@ fn workspace_writes_both_files_with_labels_paths_and_contours() {
     assert!(contour_strokes.iter().all(|c| !expected.contains(&c.as_str())));
 }
 
+/// The PNG's pixels (8-bit RGB) and width.
+fn png_pixels(path: &Path) -> (Vec<u8>, usize) {
+    let file = std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut reader = png::Decoder::new(std::io::BufReader::new(file)).read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    assert_eq!((info.color_type, info.bit_depth), (png::ColorType::Rgb, png::BitDepth::Eight));
+    buf.truncate(info.buffer_size());
+    (buf, info.width as usize)
+}
+
+/// The PNG is its SVG rendered: each robot's path shows in its own colour, anti-aliased (pixels
+/// between the colour and the white behind it), and the title's text is drawn with the
+/// embedded font (resvg looks at no system font, so without it the title would be blank).
+#[test]
+fn the_png_draws_the_paths_and_the_text_of_the_svg() {
+    let dir = tempfile::tempdir().unwrap();
+    let paths = robot_paths();
+    let stem = dir.path().join("fig");
+    workspace(&demo(&paths, &[], &[], None), &stem).unwrap();
+    let (px, w) = png_pixels(&stem.with_extension("png"));
+    let at = |x: usize, y: usize| [px[3 * (y * w + x)], px[3 * (y * w + x) + 1], px[3 * (y * w + x) + 2]];
+    let h = px.len() / 3 / w;
+    let near = |p: [u8; 3], c: Rgb, tol: i32| {
+        (i32::from(p[0]) - i32::from(c.0)).abs() <= tol
+            && (i32::from(p[1]) - i32::from(c.1)).abs() <= tol
+            && (i32::from(p[2]) - i32::from(c.2)).abs() <= tol
+    };
+    for k in 0..3 {
+        let c = robot_color(k);
+        let full =
+            (0..h).flat_map(|y| (0..w).map(move |x| (x, y))).filter(|&(x, y)| near(at(x, y), c, 8)).count();
+        assert!(full > 300, "robot {k}: {full} pixels of its colour");
+        // Edge pixels: the colour blended with white, halfway.
+        let half = Rgb(c.0 / 2 + 128, c.1 / 2 + 128, c.2 / 2 + 128);
+        let blended = (0..h)
+            .flat_map(|y| (0..w).map(move |x| (x, y)))
+            .filter(|&(x, y)| near(at(x, y), half, 40))
+            .count();
+        assert!(blended > 100, "robot {k}: {blended} anti-aliased edge pixels");
+    }
+    // The title is centred in the top 40 px: dark glyph pixels there, and nothing else is.
+    let ink =
+        (0..40).flat_map(|y| (0..w).map(move |x| (x, y))).filter(|&(x, y)| at(x, y).iter().all(|&v| v < 90));
+    let xs: Vec<usize> = ink.map(|(x, _)| x).collect();
+    assert!(xs.len() > 300, "{} dark pixels in the title band", xs.len());
+    let (lo, hi) = (*xs.iter().min().unwrap(), *xs.iter().max().unwrap());
+    assert!(lo > w / 5 && hi < w - w / 5, "the title spans x = {lo}..{hi} of {w}");
+}
+
 /// `<polygon>` elements filled in `color` (plotters writes `fill="#RRGGBB"`).
 fn polygons_filled(svg: &str, color: &str) -> usize {
     svg.lines().filter(|l| l.starts_with("<polygon") && l.contains(&format!("fill=\"{color}\""))).count()
