@@ -8,7 +8,7 @@
 #
 #   scripts/bench-zenoh.sh [ROUNDS]          (default 20000 bare rounds; needs root for netns)
 #
-# Build first: cargo build --release --workspace
+# Build first: cargo build --release --workspace --features formation-bench/zenoh
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 bin=$root/target/release/formation
@@ -16,7 +16,7 @@ zr=$root/target/release/zenoh-round
 bar=$root/target/release/ipc-barrier
 rounds=${1:-20000}
 for b in "$bin" "$zr" "$bar"; do
-  [ -x "$b" ] || { echo "build first: cargo build --release --workspace ($b is missing)" >&2; exit 2; }
+  [ -x "$b" ] || { echo "build first: cargo build --release --workspace --features formation-bench/zenoh ($b is missing)" >&2; exit 2; }
 done
 scenario=$root/configs/ch7-case1.toml
 tmp=$(mktemp -d -p "$root/target"); trap 'rm -rf "$tmp"' EXIT

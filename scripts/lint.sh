@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# The lints every commit keeps clean (not run by CI: a clippy pass is a second build of every
-# crate, which CI's time does not allow). Run before committing.
+# The lints every commit keeps clean, as `cargo clippy` runs them. CI makes the same check inside
+# its one build (clippy's driver as the workspace's compiler, .ci/run says why); run this before
+# committing to see the findings without a release build.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo fmt --all -- --check

@@ -84,25 +84,50 @@ fn summary(dir: &Path) -> serde_json::Value {
         .expect("json")
 }
 
-/// Runs scenario `file` under `kind` with `formation launch` and with `formation run`; returns
-/// their output folders (below `work`, named after `tag`).
+/// How long the launch test runs a config: past its last kink and what it exercises, not to the
+/// end (every later step exchanges the same messages). The polylines turn at 20 s and stop at
+/// 30 s; the crossing's disc passes at 6 s, the wheel limits clip within the first second, and the
+/// other teams have turned onto their paths by then.
+fn launch_t_final(file: &Path) -> &'static str {
+    if file.file_stem().is_some_and(|s| s.to_string_lossy().contains("polyline") || s == "off-grid") {
+        "31"
+    } else {
+        "10"
+    }
+}
+
+/// Runs scenario `file` under `kind` with `formation launch` and with `formation run`, both cut
+/// to [`launch_t_final`]; returns their output folders (below `work`, named after `tag`).
 fn launch_and_run(
     file: &Path,
     tag: &str,
     kind: MethodKind,
     work: &Path,
 ) -> (std::path::PathBuf, std::path::PathBuf) {
+    let t_final = launch_t_final(file);
     let file = file.to_str().unwrap();
     let (mp, sp) =
         (work.join(format!("mp-{tag}-{}", kind.name())), work.join(format!("sp-{tag}-{}", kind.name())));
     let run = format!("tmv{}-{}-{}", std::process::id(), tag, &kind.name()[..1]);
     let (st, out, err) = run_to(
-        &["launch", file, "--method", kind.name(), "--out", mp.to_str().unwrap(), "--run", &run, "--quiet"],
+        &[
+            "launch",
+            file,
+            "--method",
+            kind.name(),
+            "--out",
+            mp.to_str().unwrap(),
+            "--run",
+            &run,
+            "--quiet",
+            "--t-final",
+            t_final,
+        ],
         Duration::from_secs(120),
     );
     assert!(st.success(), "{file} {kind:?}: {st}\n{out}\n{err}");
     let (st, _, err) = run_to(
-        &["run", file, "--method", kind.name(), "-q", "--out", sp.to_str().unwrap()],
+        &["run", file, "--method", kind.name(), "-q", "--out", sp.to_str().unwrap(), "--t-final", t_final],
         Duration::from_secs(120),
     );
     assert!(st.success(), "{err}");

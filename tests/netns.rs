@@ -1,6 +1,7 @@
 //! A team across network namespaces (scripts/netns-team.sh: one namespace per robot and one for
 //! the coordinator on a bridge, private /dev/shm and /tmp each) over `--transport zenoh
-//! --hosts`: ch7 case 2 under every method equals `formation run` byte for byte; a killed agent,
+//! --hosts`: ch7 case 2 (cut to [`T_FINAL`]) under every method equals `formation run` byte for
+//! byte; a killed agent,
 //! a killed coordinator and a host cut off (its veth down) each end the run cleanly within 2 s,
 //! named in summary.json, with the trajectory kept and nothing left running or behind.
 //!
@@ -17,6 +18,12 @@ use formation_tests::{
     long_scenario, make_certs, processes_with, repo, run_to, serial, summary, unique, PENALTY_BAND,
     REALTIME_AGREE,
 };
+
+/// ch7 case 2 cut to this long (2 000 steps, 8 000 exchange rounds under Method II) in the
+/// identity test: every step exchanges the same messages, so the whole 8 s adds time, not cover
+/// (about 50 s per method over TLS across namespaces). scripts/netns-identity.sh runs the whole
+/// cases (docs/transports.md quotes it).
+const T_FINAL: &str = "2";
 
 /// Whether this machine lets us make network namespaces; says why not when it does not.
 fn namespaces() -> bool {
@@ -119,11 +126,12 @@ fn ch7_case2_across_namespaces_equals_formation_run_under_every_method() {
         let out = work.path().join(format!("ns-{method}"));
         let run = unique(&format!("ns{}", &method[..1]));
         let t0 = Instant::now();
+        let extra = format!("{tls} --t-final {T_FINAL}");
         let (st, o, e) =
-            finish(team(&prefix, 3, &launch_line(&s, method, &out, &run, &tls)), Duration::from_secs(900));
+            finish(team(&prefix, 3, &launch_line(&s, method, &out, &run, &extra)), Duration::from_secs(900));
         assert!(st.success(), "{method}: {st}\n{o}\n{e}");
         println!("ch7 case 2 {method} across namespaces over TLS: {:.1} s", t0.elapsed().as_secs_f64());
-        assert_same_as_formation_run(&out, &s, method, &[], work.path());
+        assert_same_as_formation_run(&out, &s, method, &["--t-final", T_FINAL], work.path());
         let log = std::fs::read_to_string(out.join("agent-1.log")).unwrap();
         assert!(
             log.contains("agent starting") && log.contains("transport=\"zenoh\""),
