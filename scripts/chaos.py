@@ -36,7 +36,10 @@ SCENARIOS = [
     ("ch7-case3.toml", ["penalty", "lagrange", "projection"]),
     ("ch5-case5.toml", ["free"]),
 ]
-T_FINAL = 8.0  # seconds simulated: 8 000 steps at the configs' dt
+# Seconds simulated (24 000 steps at the configs' dt): long enough that a fault 0.1-4 s after the
+# start lands mid-run on a quiet machine, where 8 s runs ended within 1-3 s and most faults came
+# after the end. CHAOS_T_FINAL overrides it.
+T_FINAL = float(os.environ.get("CHAOS_T_FINAL", "24"))
 BOUND = 240.0  # seconds a faulted launch may take to end (generous: the runs share a loaded machine)
 
 
