@@ -4,9 +4,10 @@
 //! Every channel of the runtime is one iceoryx2 publish-subscribe service plus an event service
 //! of the same name (`formation/<run>/<channel>`); a frame travels as a fixed-size byte array
 //! (the stage and record channels carry [`SmallFrame`]s, the blob channels [`BlobFrame`]s; the
-//! frame's header says how many bytes are used). A waiting process blocks in one iceoryx2
-//! `WaitSet` on the listeners of all its inputs, with the caller's deadline. Liveness is read
-//! from iceoryx2's node registry (each process is one node named after its member).
+//! frame's header says how many bytes are used). A waiting process blocks in an iceoryx2
+//! `WaitSet`, with the caller's deadline: on the listeners of all its inputs, or of the one
+//! uplink a lock-step wait is for and its control input ([`Inputs::Up`]). Liveness is read from
+//! iceoryx2's node registry and `/proc` (each process is one node named after its member).
 //!
 //! Capacities ([`Limits::for_ports`]) are sized to the ports each channel really has, with one
 //! spare publisher or subscriber where a duplicate process must be able to connect (so that the
@@ -17,7 +18,7 @@ use std::time::{Duration, Instant};
 use formation_runtime::ids::{Member, Peer, RunId};
 use formation_runtime::protocol::wire::{HEADER_LEN, MAC_LEN, MAX_FRAME, MAX_SMALL_FRAME};
 use formation_runtime::transport::{
-    AgentLink, AgentPlan, CoordinatorLink, CoordinatorPlan, Evidence, Link, PeerGone, Transport,
+    AgentLink, AgentPlan, CoordinatorLink, CoordinatorPlan, Evidence, Inputs, Link, PeerGone, Transport,
     TransportError, BLOB_CAPACITY, RECORD_CAPACITY,
 };
 use iceoryx2::port::listener::Listener;
@@ -124,48 +125,34 @@ fn receive<const N: usize>(t: &Topic<[u8; N]>, buf: &mut Vec<u8>) -> Result<bool
     }
 }
 
-/// The wait set over a process's input listeners and the liveness monitor: what every link
-/// shares.
-struct Waits<'a> {
-    me: Member,
+/// A wait set with the listeners it drains.
+struct Set<'a> {
     waitset: &'a WaitSet<ipc::Service>,
     attached: Vec<(WaitSetGuard<'a, 'a, ipc::Service>, &'a Listener<ipc::Service>)>,
-    liveness: Liveness,
 }
 
-impl<'a> Waits<'a> {
+impl<'a> Set<'a> {
     fn new(
-        me: Member,
         waitset: &'a WaitSet<ipc::Service>,
-        listeners: Vec<&'a Listener<ipc::Service>>,
-        liveness: Liveness,
+        listeners: impl IntoIterator<Item = &'a Listener<ipc::Service>>,
     ) -> Result<Self, TransportError> {
-        let mut attached = Vec::with_capacity(listeners.len());
+        let mut attached = Vec::new();
         for l in listeners {
             attached.push((waitset.attach_notification(l).map_err(open_err)?, l));
         }
-        Ok(Self { me, waitset, attached, liveness })
-    }
-
-    fn wait(&mut self, until: Instant) -> Result<bool, TransportError> {
-        let timeout = until.saturating_duration_since(Instant::now());
-        if timeout.is_zero() {
-            return Ok(false);
-        }
-        self.process(timeout)
+        Ok(Self { waitset, attached })
     }
 
     /// Waits at most `timeout` (zero: only looks) and consumes the notifications of every
     /// listener that has one, or the wait set would wake at once again; true if one had. A
     /// notifier-dead event wakes the waiter too; the runtime's next liveness check then sees who
     /// died.
-    fn process(&mut self, timeout: Duration) -> Result<bool, TransportError> {
-        let attached = &self.attached;
+    fn process(&self, timeout: Duration) -> Result<bool, TransportError> {
         let mut woken = false;
         self.waitset
             .wait_and_process_once_with_timeout(
                 |id| {
-                    for (guard, listener) in attached {
+                    for (guard, listener) in &self.attached {
                         if id.has_event_from(guard) {
                             woken = true;
                             let _ = listener.try_wait(|_| {});
@@ -177,6 +164,66 @@ impl<'a> Waits<'a> {
             )
             .map_err(|e| TransportError::Receive { channel: "wait set".into(), reason: format!("{e:?}") })?;
         Ok(woken)
+    }
+}
+
+/// How a process waits: a wait set over all its input listeners ([`Inputs::All`]), and one
+/// over its control input and the one uplink a focused wait is for ([`Inputs::Up`]), kept
+/// attached while the focus stays (the coordinator of a lock-step run waits for robot 0's
+/// uplink stage after stage). Only the listeners a wait is for are drained, so the senders of
+/// the others, whose notification stays pending, send no wake-up until it is consumed.
+struct Waits<'a> {
+    me: Member,
+    all: Set<'a>,
+    one: Set<'a>,
+    /// The uplink listeners, indexed as the link's `recv_up`.
+    ups: Vec<Option<&'a Listener<ipc::Service>>>,
+    /// The uplink attached last to `one`.
+    focus: Option<u32>,
+    liveness: Liveness,
+}
+
+impl<'a> Waits<'a> {
+    fn new(
+        me: Member,
+        [all, one]: [&'a WaitSet<ipc::Service>; 2],
+        ups: Vec<Option<&'a Listener<ipc::Service>>>,
+        others: Vec<&'a Listener<ipc::Service>>,
+        control: &'a Listener<ipc::Service>,
+        liveness: Liveness,
+    ) -> Result<Self, TransportError> {
+        let every = ups.iter().flatten().copied().chain(others).chain([control]);
+        let all = Set::new(all, every)?;
+        let one = Set::new(one, [control])?;
+        Ok(Self { me, all, one, ups, focus: None, liveness })
+    }
+
+    /// The set a wait on `on` blocks in: for an uplink, the control set with that uplink's
+    /// listener attached last (re-attached only when the focus moves).
+    fn set(&mut self, on: Inputs) -> Result<&Set<'a>, TransportError> {
+        let Inputs::Up(i) = on else { return Ok(&self.all) };
+        let Some(&Some(l)) = self.ups.get(i as usize) else { return Ok(&self.all) };
+        if self.focus != Some(i) {
+            if self.focus.take().is_some() {
+                self.one.attached.pop();
+            }
+            let waitset: &'a WaitSet<ipc::Service> = self.one.waitset;
+            self.one.attached.push((waitset.attach_notification(l).map_err(open_err)?, l));
+            self.focus = Some(i);
+        }
+        Ok(&self.one)
+    }
+
+    fn wait(&mut self, until: Instant, on: Inputs) -> Result<bool, TransportError> {
+        let timeout = until.saturating_duration_since(Instant::now());
+        if timeout.is_zero() {
+            return Ok(false);
+        }
+        self.set(on)?.process(timeout)
+    }
+
+    fn take_wakeups(&mut self, on: Inputs) -> Result<bool, TransportError> {
+        self.set(on)?.process(Duration::ZERO)
     }
 
     fn check(&mut self, peers: &[Peer]) -> Result<(), PeerGone> {
@@ -210,10 +257,13 @@ impl Link for IpcAgent<'_> {
         self.waits.me
     }
     fn wait(&mut self, until: Instant) -> Result<bool, TransportError> {
-        self.waits.wait(until)
+        self.waits.wait(until, Inputs::All)
     }
-    fn take_wakeups(&mut self) -> Result<bool, TransportError> {
-        self.waits.process(Duration::ZERO)
+    fn wait_on(&mut self, until: Instant, on: Inputs) -> Result<bool, TransportError> {
+        self.waits.wait(until, on)
+    }
+    fn take_wakeups(&mut self, on: Inputs) -> Result<bool, TransportError> {
+        self.waits.take_wakeups(on)
     }
     fn learn_pid(&mut self, member: Member, pid: u32) {
         if let Ok(pid) = i32::try_from(pid) {
@@ -271,10 +321,13 @@ impl Link for IpcCoordinator<'_> {
         self.waits.me
     }
     fn wait(&mut self, until: Instant) -> Result<bool, TransportError> {
-        self.waits.wait(until)
+        self.waits.wait(until, Inputs::All)
     }
-    fn take_wakeups(&mut self) -> Result<bool, TransportError> {
-        self.waits.process(Duration::ZERO)
+    fn wait_on(&mut self, until: Instant, on: Inputs) -> Result<bool, TransportError> {
+        self.waits.wait(until, on)
+    }
+    fn take_wakeups(&mut self, on: Inputs) -> Result<bool, TransportError> {
+        self.waits.take_wakeups(on)
     }
     fn learn_pid(&mut self, member: Member, pid: u32) {
         if let Ok(pid) = i32::try_from(pid) {
@@ -388,16 +441,15 @@ impl Transport for Iceoryx2 {
                 .map_err(open_err)?,
         };
         resources::restrict_run_files(run);
-        let ws = waitset()?;
-        let mut listeners: Vec<&Listener<ipc::Service>> =
-            topics.ups.iter().filter_map(Topic::listener).collect();
-        listeners.extend(topics.down.as_ref().and_then(Topic::listener));
-        listeners.extend(topics.ctl.listener());
-        let waits = Waits::new(me, &ws, listeners, p.liveness())?;
+        let sets = [waitset()?, waitset()?];
+        let ups = topics.ups.iter().map(Topic::listener).collect();
+        let down = topics.down.as_ref().and_then(Topic::listener).into_iter().collect();
+        let ctl = topics.ctl.listener().ok_or_else(|| open_err("ctl has no listener"))?;
+        let waits = Waits::new(me, [&sets[0], &sets[1]], ups, down, ctl, p.liveness())?;
         let mut link = IpcAgent { t: &topics, waits };
         let r = f(&mut link);
         drop(link);
-        drop(ws);
+        drop(sets);
         drop(topics);
         leave(run, p);
         Ok(r)
@@ -453,15 +505,14 @@ impl Transport for Iceoryx2 {
             ctl: p.topic("ctl", small_options(ctl_limits(n), BLOB_CAPACITY, true, true)).map_err(open_err)?,
         };
         resources::restrict_run_files(run);
-        let ws = waitset()?;
-        let mut listeners: Vec<&Listener<ipc::Service>> =
-            topics.ups.iter().filter_map(Topic::listener).collect();
-        listeners.extend(topics.status.listener());
-        let waits = Waits::new(me, &ws, listeners, p.liveness())?;
+        let sets = [waitset()?, waitset()?];
+        let ups = topics.ups.iter().map(Topic::listener).collect();
+        let status = topics.status.listener().ok_or_else(|| open_err("status has no listener"))?;
+        let waits = Waits::new(me, [&sets[0], &sets[1]], ups, Vec::new(), status, p.liveness())?;
         let mut link = IpcCoordinator { t: &topics, waits };
         let r = f(&mut link);
         drop(link);
-        drop(ws);
+        drop(sets);
         drop(topics);
         leave(run, p);
         Ok(r)

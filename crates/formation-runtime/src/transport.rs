@@ -149,6 +149,22 @@ pub enum TransportError {
     RunId(#[from] RunIdError),
 }
 
+/// The inputs a wait is for ([`Link::wait_on`]).
+///
+/// A lock-step receiver waits for one frame from each of several senders. Waking for every one
+/// costs, per sender and stage, a wake-up the sender sends and the receiver consumes; waking for
+/// the first still missing, and taking the others by polling once it is in, costs one (they
+/// have usually arrived by then).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Inputs {
+    /// Every input of the role that wakes (see the channel table).
+    All,
+    /// One uplink, with the role's control input (an agent's `ctl`, the coordinator's
+    /// `status`): the coordinator's `up/<robot>`, or for an agent the neighbour at this index
+    /// of [`AgentPlan::neighbours`].
+    Up(u32),
+}
+
 /// What every endpoint set offers.
 pub trait Link {
     /// This process.
@@ -160,12 +176,21 @@ pub trait Link {
     /// signal).
     fn wait(&mut self, until: Instant) -> Result<bool, TransportError>;
 
-    /// Consumes, without blocking, the wake-ups already pending on this process's inputs; true
-    /// if there were any. A wake-up is pending after a frame was taken by polling before the
-    /// process blocked: consuming it first keeps [`Link::wait`] from ending at once for a frame
-    /// already read. A transport whose waits never end for frames already taken keeps the
+    /// [`Link::wait`] for the frames of `on` only: a transport whose wake-ups cost something
+    /// per input (on one host: a datagram from each sender, a read by the receiver) wakes for
+    /// nothing else, its role's control input excepted. The default waits on every input.
+    fn wait_on(&mut self, until: Instant, on: Inputs) -> Result<bool, TransportError> {
+        let _ = on;
+        self.wait(until)
+    }
+
+    /// Consumes, without blocking, the wake-ups already pending on the inputs of `on`; true if
+    /// there were any. A wake-up is pending after a frame was taken by polling before the
+    /// process blocked: consuming it first keeps [`Link::wait_on`] from ending at once for a
+    /// frame already read. A transport whose waits never end for frames already taken keeps the
     /// default (none pending).
-    fn take_wakeups(&mut self) -> Result<bool, TransportError> {
+    fn take_wakeups(&mut self, on: Inputs) -> Result<bool, TransportError> {
+        let _ = on;
         Ok(false)
     }
 

@@ -19,7 +19,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use crate::ids::Peer;
-use crate::transport::{Link, PeerGone, TransportError};
+use crate::transport::{Inputs, Link, PeerGone, TransportError};
 use core::time::Duration;
 
 use serde::{Deserialize, Serialize};
@@ -440,35 +440,47 @@ impl Waiter {
         Ok(())
     }
 
-    /// Calls `poll` until it returns `Some`, waiting by the strategy in between; fails at
-    /// `deadline`, on termination, or when one of `peers` is gone. `poll` is called at least
-    /// once, and once more after the deadline before giving up (what arrived in time is taken).
+    /// Calls `poll` until it is [`Polled::Ready`], waiting by the strategy in between on the
+    /// inputs it names; fails at `deadline`, on termination, or when one of `peers` is gone.
+    /// `poll` is called at least once, and once more after the deadline before giving up (what
+    /// arrived in time is taken).
+    ///
+    /// Its second argument says whether frames the wait is not for may have arrived since the
+    /// last poll: true at the first poll, after a wake-up (or one found pending) and after every
+    /// liveness check, false in between. A poll that also watches a channel it does not wait on
+    /// (an agent's `ctl` while it waits for its downlink) reads it then, not at every empty
+    /// poll: such frames wake the process, so one is read at the latest when the poll phase
+    /// ends, or at the next check under strategies that never block.
     pub fn until<L, T, E>(
         &mut self,
         link: &mut L,
         deadline: Instant,
         peers: &[Peer],
-        mut poll: impl FnMut(&mut L) -> Result<Option<T>, E>,
+        mut poll: impl FnMut(&mut L, bool) -> Result<Polled<T>, E>,
     ) -> Result<T, WaitError<E>>
     where
         L: Link + ?Sized,
     {
         let start = Instant::now();
         let mut idler = Idler::new(self.strategy);
+        let mut fresh = true;
         loop {
-            if let Some(v) = poll(link).map_err(WaitError::Poll)? {
-                return Ok(v);
-            }
+            let on = match poll(link, fresh).map_err(WaitError::Poll)? {
+                Polled::Ready(v) => return Ok(v),
+                Polled::Pending(on) => on,
+            };
+            fresh = false;
             let now = Instant::now();
             if now >= self.next_check || now >= deadline {
                 self.next_check = now + self.check_interval;
+                fresh = true;
                 if self.termination.requested() {
                     return Err(WaitError::Terminated);
                 }
                 link.check_peers(peers).map_err(WaitError::Gone)?;
                 if now >= deadline {
                     // A last look: what arrived by the deadline counts.
-                    if let Some(v) = poll(link).map_err(WaitError::Poll)? {
+                    if let Polled::Ready(v) = poll(link, true).map_err(WaitError::Poll)? {
                         return Ok(v);
                     }
                     return Err(WaitError::Timeout { waited: now - start });
@@ -480,18 +492,29 @@ impl Waiter {
                     // The wake-ups of frames the polls already took would end the block at once
                     // and start the polls over: consume them, and poll once more before
                     // blocking (a frame is sent before its wake-up, so none is missed).
-                    if link.take_wakeups().map_err(WaitError::Transport)? {
+                    if link.take_wakeups(on).map_err(WaitError::Transport)? {
+                        fresh = true;
                         continue;
                     }
                     let until =
                         now.checked_add(max).map_or(deadline, |t| t.min(deadline)).min(self.next_check);
-                    if link.wait(until).map_err(WaitError::Transport)? {
+                    if link.wait_on(until, on).map_err(WaitError::Transport)? {
                         idler.on_notified();
+                        fresh = true;
                     }
                 }
             }
         }
     }
+}
+
+/// What one poll of [`Waiter::until`] found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Polled<T> {
+    /// What the wait is for.
+    Ready(T),
+    /// Not yet: wait (when the strategy blocks) for a frame of these inputs.
+    Pending(Inputs),
 }
 
 #[cfg(test)]

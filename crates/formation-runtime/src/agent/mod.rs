@@ -22,8 +22,8 @@ use crate::protocol::agent_to_coordinator::{AgentReport, Hello, RecMsg, Status, 
 use crate::protocol::coordinator_to_agent::{Control, RECORD_WINDOW};
 use crate::protocol::wire::{Codec, Sequence};
 use crate::protocol::{check_stage, note_ignored, StageKey, PROTOCOL_VERSION};
-use crate::transport::{AgentLink, AgentPlan, Transport};
-use crate::wait::{WaitError, Waiter};
+use crate::transport::{AgentLink, AgentPlan, Inputs, Transport};
+use crate::wait::{Polled, WaitError, Waiter};
 use crate::{neighbours, RunSpec, EXIT_NUMERICAL, EXIT_OK, EXIT_PEER, EXIT_REFUSED, EXIT_TERMINATED};
 
 /// How often an agent repeats its hello until the coordinator answers.
@@ -519,14 +519,18 @@ impl<'a> Agent<'a> {
             let skipped = &mut self.report.skipped;
             let seq_ctl = &mut self.seq_ctl;
             let acked = &mut self.acked;
-            let got = self.waiter.until(link, deadline, &coordinator, |link| loop {
+            let got = self.waiter.until(link, deadline, &coordinator, |link, fresh| loop {
                 if !link.recv_down(inbox).map_err(|e| PeerFault::Transport(e.to_string()))? {
                     // The coordinator stops the run (a robot died, say) while its agents wait
-                    // for a downlink that will not come: they leave at once.
+                    // for a downlink that will not come: they leave at once. A control frame
+                    // wakes the agent, so it is read after wake-ups, not at every empty poll.
                     // (Acks read here advance the record window as between steps.)
-                    let mut ctl = ControlIn { codec, inbox, seq: seq_ctl, coordinator: admitted, skipped };
-                    ctl.between_steps(link, acked)?;
-                    return Ok(None);
+                    if fresh {
+                        let mut ctl =
+                            ControlIn { codec, inbox, seq: seq_ctl, coordinator: admitted, skipped };
+                        ctl.between_steps(link, acked)?;
+                    }
+                    return Ok(Polled::Pending(Inputs::All));
                 }
                 let fault = |what: String| Stop::Peer(PeerFault::Protocol { role: Role::Coordinator, what });
                 let (h, m) = match codec.open_down(inbox) {
@@ -556,7 +560,7 @@ impl<'a> Agent<'a> {
                 })?;
                 check_stage(StageKey { step: m.step, stage: m.stage, t: want.t }, want, false)
                     .map_err(|e| fault(format!("a downlink that {e}")))?;
-                return Ok(Some(m));
+                return Ok(Polled::Ready(m));
             });
             let m = got.map_err(|e| Stop::from_wait(e, &coordinator, self.spec.timeout))?;
             down = Downlink { a: m.a, b: m.b };
@@ -579,7 +583,7 @@ impl<'a> Agent<'a> {
             } = &mut *self;
             let mut awaited: Vec<Peer> = neighbour_peers.clone();
             awaited.push(*coordinator);
-            let r = waiter.until(link, deadline, &awaited, |link| {
+            let r = waiter.until(link, deadline, &awaited, |link, _| {
                 for (i, &j) in neighbours.iter().enumerate() {
                     // Until this neighbour's uplink is in, or nothing more is waiting from it (a
                     // frame dropped here may hide the neighbour's own behind it).
@@ -621,7 +625,11 @@ impl<'a> Agent<'a> {
                         report.received += 1;
                     }
                 }
-                Ok(have.iter().all(|&h| h).then_some(()))
+                // Wait for the first neighbour still missing; the others are usually in by then.
+                Ok(match have.iter().position(|&h| !h) {
+                    None => Polled::Ready(()),
+                    Some(i) => Polled::Pending(Inputs::Up(i as u32)),
+                })
             });
             if let Err(e) = r {
                 // Name the neighbour that did not deliver.

@@ -29,8 +29,8 @@ use crate::protocol::agent_to_coordinator::{AgentReport, Hello, RecMsg, Status, 
 use crate::protocol::coordinator_to_agent::{Admitted, Control, DownMsg, ACK_EVERY};
 use crate::protocol::wire::{Codec, Sequence};
 use crate::protocol::{check_stage, note_ignored, StageKey, PROTOCOL_VERSION};
-use crate::transport::{CoordinatorLink, CoordinatorPlan, Evidence, Transport};
-use crate::wait::{WaitError, Waiter};
+use crate::transport::{CoordinatorLink, CoordinatorPlan, Evidence, Inputs, Transport};
+use crate::wait::{Polled, WaitError, Waiter};
 use crate::{neighbours, RunSpec, EXIT_NUMERICAL, EXIT_OK, EXIT_PEER, EXIT_REFUSED, EXIT_TERMINATED};
 
 /// How often the coordinator drains the step records when nothing else wakes it (records do
@@ -768,7 +768,7 @@ impl<'s, 'b> Coordinator<'s, 'b> {
         let names = &self.sc.names;
         let Self { codec, inbox, seq_up, members, up, waiter, ignored, .. } = &mut *self;
         let peers: Vec<Peer> = members.clone();
-        let r = waiter.until(link, deadline, &peers, |link| {
+        let r = waiter.until(link, deadline, &peers, |link, _| {
             for j in 0..n {
                 // Until robot j's uplink is in or nothing more is waiting from it.
                 while !have[j] {
@@ -809,7 +809,11 @@ impl<'s, 'b> Coordinator<'s, 'b> {
                     have[j] = true;
                 }
             }
-            Ok(have.iter().all(|&h| h).then_some(()))
+            // Wait for the first robot still missing; the others are usually in by then.
+            Ok(match have.iter().position(|&h| !h) {
+                None => Polled::Ready(()),
+                Some(j) => Polled::Pending(Inputs::Up(j as u32)),
+            })
         });
         self.note_wait(waited);
         if let Err(e) = r {
