@@ -31,8 +31,8 @@ pub fn sealed(kind: u8, header: &[u8], body: &[u8]) -> Vec<u8> {
     f.extend_from_slice(&(body.len() as u32).to_le_bytes());
     f.extend_from_slice(&[0u8; 4]);
     f.extend_from_slice(body);
-    let mac = blake3::keyed_hash(&KEY, &f);
-    f.extend_from_slice(&mac.as_bytes()[..16]);
+    let key: [u8; 16] = KEY[..16].try_into().unwrap();
+    f.extend_from_slice(&siphasher::sip128::SipHasher24::new_with_key(&key).hash(&f).as_bytes());
     f
 }
 

@@ -1,5 +1,5 @@
 //! What authenticating every stage message costs: encode + open of an uplink frame (header,
-//! 72-byte body, keyed BLAKE3 MAC) against the same frame's bytes copied without a MAC.
+//! 72-byte body, SipHash-2-4-128 MAC) against the same frame's bytes copied without a MAC.
 //! `cargo run --release -p formation-runtime --example wire_cost` (numbers in docs/reliability.md).
 
 use std::hint::black_box;

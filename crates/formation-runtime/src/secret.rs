@@ -1,6 +1,6 @@
 //! The run's secret: 32 random bytes drawn by the launcher for every run, handed to its children
 //! on their standard input (never on a command line, which every user of the machine can read
-//! in `ps`), and the key of the MAC every frame of the run carries (keyed BLAKE3, 128-bit tag,
+//! in `ps`), and the key of the MAC every frame of the run carries (SipHash-2-4, 128-bit tag,
 //! see [`crate::protocol::wire`]). A process without it can neither join a run nor inject a
 //! message into one.
 //!

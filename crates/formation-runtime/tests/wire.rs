@@ -52,8 +52,11 @@ fn sealed(kind: u8, sender: u32, seq: u64, body: &[u8]) -> Vec<u8> {
     f.extend_from_slice(&(body.len() as u32).to_le_bytes());
     f.extend_from_slice(&0u32.to_le_bytes());
     f.extend_from_slice(body);
-    let mac = blake3::keyed_hash(&KEY, &f);
-    f.extend_from_slice(&mac.as_bytes()[..MAC_LEN]);
+    // The layout's MAC, computed here from its description: SipHash-2-4-128 keyed with the
+    // secret's first 16 bytes.
+    let key: [u8; 16] = KEY[..16].try_into().unwrap();
+    let mac = siphasher::sip128::SipHasher24::new_with_key(&key).hash(&f).as_bytes();
+    f.extend_from_slice(&mac[..MAC_LEN]);
     f
 }
 

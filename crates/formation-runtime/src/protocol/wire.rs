@@ -16,7 +16,7 @@
 //! | 32 | 4 | body length |
 //! | 36 | 4 | reserved, 0 |
 //! | 40 | body length | body (layout per kind, below) |
-//! | 40 + len | 16 | MAC: keyed BLAKE3 of bytes 0 … 40 + len with the run's secret, first 16 bytes |
+//! | 40 + len | 16 | MAC: SipHash-2-4-128 of bytes 0 … 40 + len, keyed with the first 16 bytes of the run's secret |
 //!
 //! Bodies: `Up` (72 bytes) step u64, stage u32, reserved u32 (0), t, q₀, q₁, a₀, a₁, b₀, b₁;
 //! `Down` (48) step u64, stage u32, robot u32, a₀, a₁, b₀, b₁; `Record` (72) step u64, len u32
@@ -30,13 +30,15 @@
 //! (the receiver adds who sent it), never a panic, whatever the bytes.
 
 use serde::{de::DeserializeOwned, Serialize};
+use siphasher::sip128::SipHasher24;
 
 use crate::protocol::agent_to_coordinator::{RecMsg, Status, UpMsg, RECORD_STATE_MAX};
 use crate::protocol::coordinator_to_agent::{Control, DownMsg, ForceFrame};
 use crate::secret::RunSecret;
 
-/// Version of this layout (2: the start names every admitted process's pid).
-pub const WIRE_VERSION: u8 = 2;
+/// Version of this layout (2: the start names every admitted process's pid; 3: the MAC is
+/// SipHash-2-4-128).
+pub const WIRE_VERSION: u8 = 3;
 /// Magic bytes of every frame.
 pub const MAGIC: [u8; 2] = *b"FM";
 /// Header length.
@@ -201,10 +203,10 @@ pub fn claimed_sender(frame: &[u8]) -> Option<u32> {
 /// Encodes and checks the frames of one run for one sender: holds the run's tag and secret and
 /// the sender's identity. Encoding writes into a caller-owned buffer (no allocation once it has
 /// grown to [`MAX_FRAME`]).
-#[derive(Debug, Clone)]
+#[derive(Clone)]
 pub struct Codec {
     run_tag: u64,
-    key: [u8; 32],
+    mac: SipHasher24,
     sender: u32,
     instance: u64,
 }
@@ -237,17 +239,38 @@ fn bincode_config() -> impl bincode::config::Config {
     bincode::config::standard().with_limit::<MAX_BLOB>()
 }
 
+/// Without the key: a codec in a log line must not carry the run's secret.
+impl core::fmt::Debug for Codec {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("Codec")
+            .field("run_tag", &format_args!("{:016x}", self.run_tag))
+            .field("sender", &self.sender)
+            .field("instance", &format_args!("{:016x}", self.instance))
+            .finish_non_exhaustive()
+    }
+}
+
+/// The MAC of every frame: SipHash-2-4 with its 128-bit output, keyed with the first 16 bytes
+/// of the run's secret. A keyed PRF made for short inputs: 200 ns to encode, MAC, open and
+/// verify an uplink frame where keyed BLAKE3 took 374 ns (`--example wire_cost`, one session);
+/// a 10-agent Method II run went from 1.18x to 1.10x the time of the runtime before
+/// authentication (docs/runtime-scaling.md). A forger without the secret passes with probability 2⁻⁶⁴
+/// per frame at the least (the 64-bit variant's analysed bound): beyond reach of a process that
+/// can try millions a second.
+fn frame_mac_key(secret: &RunSecret) -> SipHasher24 {
+    let mut key = [0u8; 16];
+    key.copy_from_slice(&secret.bytes()[..16]);
+    SipHasher24::new_with_key(&key)
+}
+
 impl Codec {
     /// The codec of `sender` (instance `instance`) in the run with tag `run_tag` and `secret`.
     pub fn new(run_tag: u64, secret: &RunSecret, sender: u32, instance: u64) -> Self {
-        Self { run_tag, key: *secret.bytes(), sender, instance }
+        Self { run_tag, mac: frame_mac_key(secret), sender, instance }
     }
 
     fn mac(&self, bytes: &[u8]) -> [u8; MAC_LEN] {
-        let h = blake3::keyed_hash(&self.key, bytes);
-        let mut m = [0u8; MAC_LEN];
-        m.copy_from_slice(&h.as_bytes()[..MAC_LEN]);
-        m
+        self.mac.hash(bytes).as_bytes()
     }
 
     /// Starts a frame of `kind` with sequence number `seq` in `out` (cleared), leaving room for
@@ -371,9 +394,9 @@ impl Codec {
             return Err(WireError::RunTag { got: tag, want: self.run_tag });
         }
         let (signed, mac) = frame.split_at(HEADER_LEN + declared);
-        let want = blake3::keyed_hash(&self.key, signed);
-        // Constant-time comparison (blake3's Hash equality is, but only over all 32 bytes).
-        let diff = want.as_bytes()[..MAC_LEN].iter().zip(mac).fold(0u8, |acc, (a, b)| acc | (a ^ b));
+        let want = self.mac(signed);
+        // Constant-time comparison.
+        let diff = want.iter().zip(mac).fold(0u8, |acc, (a, b)| acc | (a ^ b));
         if diff != 0 {
             return Err(WireError::Mac);
         }
