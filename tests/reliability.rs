@@ -33,6 +33,17 @@ fn pid_of(run: &str, role: &str) -> i32 {
     }
 }
 
+/// Waits (at most two minutes) until the run writing to `out` has written `rows` lines of its
+/// trajectory: it is under way, every process joined. A quiet machine runs the long scenarios of
+/// these tests in about a second, so a fixed sleep could look after the end.
+fn until_rows(out: &Path, rows: usize) {
+    let t0 = Instant::now();
+    while std::fs::read_to_string(out.join("trajectory.csv")).map_or(0, |t| t.lines().count()) < rows {
+        assert!(t0.elapsed() < Duration::from_secs(120), "the run in {} did not start", out.display());
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
 fn signal(pid: i32, sig: i32) {
     unsafe { libc::kill(pid, sig) };
 }
@@ -118,7 +129,7 @@ fn paused_processes_resume_to_the_bytes_of_formation_run() {
         let run = unique(&format!("pz{i}"));
         let mut launcher = launch(scenario, method, &out, &run, &[]);
         let pid = pid_of(&run, victim);
-        std::thread::sleep(Duration::from_millis(800));
+        until_rows(&out, 3);
         signal(pid, libc::SIGSTOP);
         std::thread::sleep(Duration::from_secs_f64(*pause));
         let mid_run = launcher.try_wait().unwrap().is_none();
@@ -191,11 +202,7 @@ fn a_killed_coordinator_leaves_a_summary_and_whole_rows() {
         let launcher = launch(&scenario, method, &out, &run, &[]);
         let pid = pid_of(&run, "coordinator");
         // Mid-run: once rows are being written (a loaded machine may take seconds to start).
-        let t0 = Instant::now();
-        while std::fs::read_to_string(out.join("trajectory.csv")).map_or(0, |t| t.lines().count()) < 200 {
-            assert!(t0.elapsed() < Duration::from_secs(120), "{method}: the run did not start");
-            std::thread::sleep(Duration::from_millis(20));
-        }
+        until_rows(&out, 200);
         signal(pid, libc::SIGKILL);
         let (st, _, err) = finish(launcher, Duration::from_secs(30));
         assert_eq!(st.code(), Some(4), "{method}: {err}");
@@ -232,7 +239,7 @@ fn forged_frames_are_ignored_and_cannot_stop_or_crash_a_run() {
         let run = unique(&format!("fg{}", &method[..1]));
         let launcher = launch(&scenario, method, &out, &run, &[]);
         pid_of(&run, &agent(2));
-        std::thread::sleep(Duration::from_millis(700));
+        until_rows(&out, 3);
         let run_id = RunId::new(&run).unwrap();
         let wrong = RunSecret::from_bytes([7; 32]);
         let plan = AgentPlan {
@@ -349,41 +356,47 @@ fn a_late_duplicate_agent_is_refused_and_cannot_mask_the_real_one() {
 fn run_files_are_private_to_their_owner() {
     let _serial = serial();
     let work = tempfile::tempdir().unwrap();
-    let scenario = long_scenario(work.path(), "ch7-case1.toml", 12.0);
+    let scenario = long_scenario(work.path(), "ch7-case1.toml", 30.0);
     let out = work.path().join("modes");
     let run = unique("modes");
     let launcher = launch(&scenario, "penalty", &out, &run, &[]);
-    pid_of(&run, &agent(2));
-    std::thread::sleep(Duration::from_millis(1000));
+    let coordinator = pid_of(&run, "coordinator");
+    // Mid-run (rows are being written, so every process has joined and restricted its files),
+    // held there: the coordinator paused, the agents wait for it at the end of their record
+    // window.
+    until_rows(&out, 3);
+    signal(coordinator, libc::SIGSTOP);
     let files = leftovers(&run);
-    assert!(!files.is_empty(), "the run's shared-memory files exist while it runs");
     let can_switch =
         Command::new("runuser").args(["-u", "nobody", "--", "true"]).status().is_ok_and(|s| s.success());
+    let (mut regular, mut open_to_others) = (Vec::new(), Vec::new());
     for f in &files {
         use std::os::unix::fs::PermissionsExt;
         let Ok(meta) = std::fs::metadata(f) else { continue }; // removed meanwhile
         let mode = meta.permissions().mode() & 0o777;
-        assert_eq!(mode & 0o077, 0, "{} has mode {mode:o}", f.display());
-        if can_switch && meta.is_file() {
-            let st = Command::new("runuser")
-                .args([
-                    "-u",
-                    "nobody",
-                    "--",
-                    "sh",
-                    "-c",
-                    // Opens the existing file only (a file removed meanwhile is not created).
-                    &format!(
-                        "printf 0123456789abcdef | dd of='{}' conv=notrunc,nocreat status=none",
-                        f.display()
-                    ),
-                ])
-                .stderr(Stdio::null())
-                .status()
-                .unwrap();
-            assert!(!st.success(), "nobody wrote into {}", f.display());
+        if mode & 0o077 != 0 {
+            open_to_others.push(format!("{} has mode {mode:o}", f.display()));
+        }
+        if meta.is_file() {
+            regular.push(f.display().to_string());
         }
     }
+    // One shell as `nobody` tries each file (opening existing files only: a file removed
+    // meanwhile is not created) and names those it could write.
+    let written = can_switch.then(|| {
+        let script = "for f in \"$@\"; do printf 0123456789abcdef 2>/dev/null | \
+             dd of=\"$f\" conv=notrunc,nocreat status=none 2>/dev/null && echo \"$f\"; done";
+        let o = Command::new("runuser")
+            .args(["-u", "nobody", "--", "sh", "-c", script, "sh"])
+            .args(&regular)
+            .output()
+            .unwrap();
+        String::from_utf8_lossy(&o.stdout).into_owned()
+    });
+    signal(coordinator, libc::SIGCONT);
+    assert!(!files.is_empty(), "the run's shared-memory files exist while it runs");
+    assert!(open_to_others.is_empty(), "{open_to_others:#?}");
+    assert_eq!(written.as_deref().unwrap_or(""), "", "nobody wrote into these files");
     let (st, _, err) = finish(launcher, Duration::from_secs(300));
     assert!(st.success(), "{err}");
     println!(
