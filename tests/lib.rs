@@ -139,6 +139,17 @@ pub fn leftovers(run: &str) -> Vec<PathBuf> {
     found
 }
 
+/// Waits until `out`'s trajectory has `rows` rows (the run is going, every process joined):
+/// tests act then rather than after a fixed sleep, which a quiet machine can outlast (its long
+/// scenarios end in about a second).
+pub fn wait_rows(out: &Path, rows: usize, limit: Duration) {
+    let t0 = Instant::now();
+    while std::fs::read_to_string(out.join("trajectory.csv")).map_or(0, |t| t.lines().count()) < rows + 1 {
+        assert!(t0.elapsed() < limit, "no {rows} rows in {} after {limit:?}", out.display());
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
 /// Processes whose command line mentions `needle`.
 pub fn processes_with(needle: &str) -> Vec<u32> {
     let mut pids = Vec::new();

@@ -15,8 +15,8 @@ use std::time::{Duration, Instant};
 
 use formation_tests::{
     assert_same_as_formation_run, centroid, ch7_case2_with, config, csv_rows, finish, formation_bin,
-    long_scenario, make_certs, processes_with, repo, run_to, serial, summary, unique, PENALTY_BAND,
-    REALTIME_AGREE,
+    long_scenario, make_certs, processes_with, repo, run_to, serial, summary, unique, wait_rows,
+    PENALTY_BAND, REALTIME_AGREE,
 };
 
 /// ch7 case 2 cut to this long (2 000 steps, 8 000 exchange rounds under Method II) in the
@@ -230,11 +230,7 @@ fn fault_mid_run(work: &Path, fault: Fault, method: &str) -> (Duration, PathBuf,
     let team = team(&prefix, 3, &launch_line(&scenario, method, &out, &run, "--plain-tcp"));
     let env = team_env(&prefix, Duration::from_secs(30));
     // Running: rows are being written.
-    let t0 = Instant::now();
-    while std::fs::read_to_string(out.join("trajectory.csv")).map_or(0, |t| t.lines().count()) < 200 {
-        assert!(t0.elapsed() < Duration::from_secs(120), "{tag}: the run did not start");
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    wait_rows(&out, 200, Duration::from_secs(120));
     let of_run = |needle: &str| {
         processes_with(&run).into_iter().find(|&p| {
             let cmd = std::fs::read(format!("/proc/{p}/cmdline")).unwrap_or_default();

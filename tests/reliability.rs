@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 use formation_tests::{
     config, finish, formation_bin, leftovers, long_scenario, processes_with, run_to, serial, start, summary,
-    unique,
+    unique, wait_rows,
 };
 
 /// The pid of the process of `run` whose command line contains `role` (`coordinator`, or
@@ -30,17 +30,6 @@ fn pid_of(run: &str, role: &str) -> i32 {
         }
         assert!(t0.elapsed() < Duration::from_secs(20), "no process of {run} matching {role:?}");
         std::thread::sleep(Duration::from_millis(20));
-    }
-}
-
-/// Waits (at most two minutes) until the run writing to `out` has written `rows` lines of its
-/// trajectory: it is under way, every process joined. A quiet machine runs the long scenarios of
-/// these tests in about a second, so a fixed sleep could look after the end.
-fn until_rows(out: &Path, rows: usize) {
-    let t0 = Instant::now();
-    while std::fs::read_to_string(out.join("trajectory.csv")).map_or(0, |t| t.lines().count()) < rows {
-        assert!(t0.elapsed() < Duration::from_secs(120), "the run in {} did not start", out.display());
-        std::thread::sleep(Duration::from_millis(5));
     }
 }
 
@@ -129,7 +118,7 @@ fn paused_processes_resume_to_the_bytes_of_formation_run() {
         let run = unique(&format!("pz{i}"));
         let mut launcher = launch(scenario, method, &out, &run, &[]);
         let pid = pid_of(&run, victim);
-        until_rows(&out, 3);
+        wait_rows(&out, 2, Duration::from_secs(120));
         signal(pid, libc::SIGSTOP);
         std::thread::sleep(Duration::from_secs_f64(*pause));
         let mid_run = launcher.try_wait().unwrap().is_none();
@@ -202,7 +191,7 @@ fn a_killed_coordinator_leaves_a_summary_and_whole_rows() {
         let launcher = launch(&scenario, method, &out, &run, &[]);
         let pid = pid_of(&run, "coordinator");
         // Mid-run: once rows are being written (a loaded machine may take seconds to start).
-        until_rows(&out, 200);
+        wait_rows(&out, 200, Duration::from_secs(120));
         signal(pid, libc::SIGKILL);
         let (st, _, err) = finish(launcher, Duration::from_secs(30));
         assert_eq!(st.code(), Some(4), "{method}: {err}");
@@ -239,7 +228,7 @@ fn forged_frames_are_ignored_and_cannot_stop_or_crash_a_run() {
         let run = unique(&format!("fg{}", &method[..1]));
         let launcher = launch(&scenario, method, &out, &run, &[]);
         pid_of(&run, &agent(2));
-        until_rows(&out, 3);
+        wait_rows(&out, 2, Duration::from_secs(120));
         let run_id = RunId::new(&run).unwrap();
         let wrong = RunSecret::from_bytes([7; 32]);
         let plan = AgentPlan {
@@ -364,7 +353,7 @@ fn run_files_are_private_to_their_owner() {
     // Mid-run (rows are being written, so every process has joined and restricted its files),
     // held there: the coordinator paused, the agents wait for it at the end of their record
     // window.
-    until_rows(&out, 3);
+    wait_rows(&out, 2, Duration::from_secs(120));
     signal(coordinator, libc::SIGSTOP);
     let files = leftovers(&run);
     let can_switch =

@@ -4,7 +4,7 @@
 //! header field disturbs nothing. The same across network namespaces: tests/netns.rs.
 
 use std::path::Path;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use formation_runtime::ids::{RunId, COORDINATOR_ID};
 use formation_runtime::protocol::agent_to_agent::UpMsg;
@@ -14,7 +14,7 @@ use formation_runtime::protocol::wire::Codec;
 use formation_runtime::secret::RunSecret;
 use formation_tests::{
     assert_same_as_formation_run, config, finish, free_port, make_certs, processes_with, run_to, serial,
-    start, summary, unique,
+    start, summary, unique, wait_rows,
 };
 use formation_zenoh::zenoh::qos::CongestionControl;
 use formation_zenoh::zenoh::{self, Wait};
@@ -80,15 +80,6 @@ fn try_join(endpoint: &str, tls: Option<(&Path, Option<(&Path, &Path)>)>) -> Res
         }
     }
     zenoh::open(c).wait().map_err(|e| e.to_string())
-}
-
-/// Waits until `out`'s trajectory has `rows` rows (the run is going).
-fn wait_rows(out: &Path, rows: usize, limit: Duration) {
-    let t0 = Instant::now();
-    while std::fs::read_to_string(out.join("trajectory.csv")).map_or(0, |t| t.lines().count()) < rows + 1 {
-        assert!(t0.elapsed() < limit, "no {rows} rows in {} after {limit:?}", out.display());
-        std::thread::sleep(Duration::from_millis(20));
-    }
 }
 
 #[test]

@@ -237,6 +237,36 @@ impl<'a> Waits<'a> {
     }
 }
 
+/// `Link` of a role's endpoints: every role waits and judges its peers through its `Waits`.
+macro_rules! link_through_waits {
+    ($($role:ident),*) => {$(
+        impl Link for $role<'_> {
+            fn me(&self) -> Member {
+                self.waits.me
+            }
+            fn wait(&mut self, until: Instant) -> Result<bool, TransportError> {
+                self.waits.wait(until, Inputs::All)
+            }
+            fn wait_on(&mut self, until: Instant, on: Inputs) -> Result<bool, TransportError> {
+                self.waits.wait(until, on)
+            }
+            fn take_wakeups(&mut self, on: Inputs) -> Result<bool, TransportError> {
+                self.waits.take_wakeups(on)
+            }
+            fn learn_pid(&mut self, member: Member, pid: u32) {
+                if let Ok(pid) = i32::try_from(pid) {
+                    self.waits.liveness.learn(member, pid);
+                }
+            }
+            fn check_peers(&mut self, peers: &[Peer]) -> Result<(), PeerGone> {
+                self.waits.check(peers)
+            }
+        }
+    )*};
+}
+
+link_through_waits!(IpcAgent, IpcCoordinator);
+
 /// An agent's channels.
 struct AgentTopics {
     up_own: Topic<SmallFrame>,
@@ -250,29 +280,6 @@ struct AgentTopics {
 struct IpcAgent<'a> {
     t: &'a AgentTopics,
     waits: Waits<'a>,
-}
-
-impl Link for IpcAgent<'_> {
-    fn me(&self) -> Member {
-        self.waits.me
-    }
-    fn wait(&mut self, until: Instant) -> Result<bool, TransportError> {
-        self.waits.wait(until, Inputs::All)
-    }
-    fn wait_on(&mut self, until: Instant, on: Inputs) -> Result<bool, TransportError> {
-        self.waits.wait(until, on)
-    }
-    fn take_wakeups(&mut self, on: Inputs) -> Result<bool, TransportError> {
-        self.waits.take_wakeups(on)
-    }
-    fn learn_pid(&mut self, member: Member, pid: u32) {
-        if let Ok(pid) = i32::try_from(pid) {
-            self.waits.liveness.learn(member, pid);
-        }
-    }
-    fn check_peers(&mut self, peers: &[Peer]) -> Result<(), PeerGone> {
-        self.waits.check(peers)
-    }
 }
 
 impl AgentLink for IpcAgent<'_> {
@@ -314,29 +321,6 @@ struct CoordinatorTopics {
 struct IpcCoordinator<'a> {
     t: &'a CoordinatorTopics,
     waits: Waits<'a>,
-}
-
-impl Link for IpcCoordinator<'_> {
-    fn me(&self) -> Member {
-        self.waits.me
-    }
-    fn wait(&mut self, until: Instant) -> Result<bool, TransportError> {
-        self.waits.wait(until, Inputs::All)
-    }
-    fn wait_on(&mut self, until: Instant, on: Inputs) -> Result<bool, TransportError> {
-        self.waits.wait(until, on)
-    }
-    fn take_wakeups(&mut self, on: Inputs) -> Result<bool, TransportError> {
-        self.waits.take_wakeups(on)
-    }
-    fn learn_pid(&mut self, member: Member, pid: u32) {
-        if let Ok(pid) = i32::try_from(pid) {
-            self.waits.liveness.learn(member, pid);
-        }
-    }
-    fn check_peers(&mut self, peers: &[Peer]) -> Result<(), PeerGone> {
-        self.waits.check(peers)
-    }
 }
 
 impl CoordinatorLink for IpcCoordinator<'_> {

@@ -517,6 +517,18 @@ pub enum Polled<T> {
     Pending(Inputs),
 }
 
+impl Polled<()> {
+    /// A lock-step gather, one uplink per sender (`have`, indexed as the link's `recv_up`):
+    /// ready when all are in, else waiting for the first still missing (the others have
+    /// usually arrived by the time it does, and are taken by polling).
+    pub fn first_missing(have: &[bool]) -> Self {
+        match have.iter().position(|&h| !h) {
+            None => Polled::Ready(()),
+            Some(i) => Polled::Pending(Inputs::Up(i as u32)),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

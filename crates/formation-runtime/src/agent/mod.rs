@@ -625,11 +625,7 @@ impl<'a> Agent<'a> {
                         report.received += 1;
                     }
                 }
-                // Wait for the first neighbour still missing; the others are usually in by then.
-                Ok(match have.iter().position(|&h| !h) {
-                    None => Polled::Ready(()),
-                    Some(i) => Polled::Pending(Inputs::Up(i as u32)),
-                })
+                Ok(Polled::first_missing(have))
             });
             if let Err(e) = r {
                 // Name the neighbour that did not deliver.

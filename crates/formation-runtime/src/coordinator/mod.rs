@@ -29,7 +29,7 @@ use crate::protocol::agent_to_coordinator::{AgentReport, Hello, RecMsg, Status, 
 use crate::protocol::coordinator_to_agent::{Admitted, Control, DownMsg, ACK_EVERY};
 use crate::protocol::wire::{Codec, Sequence};
 use crate::protocol::{check_stage, note_ignored, StageKey, PROTOCOL_VERSION};
-use crate::transport::{CoordinatorLink, CoordinatorPlan, Evidence, Inputs, Transport};
+use crate::transport::{CoordinatorLink, CoordinatorPlan, Evidence, Transport};
 use crate::wait::{Polled, WaitError, Waiter};
 use crate::{neighbours, RunSpec, EXIT_NUMERICAL, EXIT_OK, EXIT_PEER, EXIT_REFUSED, EXIT_TERMINATED};
 
@@ -809,11 +809,7 @@ impl<'s, 'b> Coordinator<'s, 'b> {
                     have[j] = true;
                 }
             }
-            // Wait for the first robot still missing; the others are usually in by then.
-            Ok(match have.iter().position(|&h| !h) {
-                None => Polled::Ready(()),
-                Some(j) => Polled::Pending(Inputs::Up(j as u32)),
-            })
+            Ok(Polled::first_missing(&have))
         });
         self.note_wait(waited);
         if let Err(e) = r {
