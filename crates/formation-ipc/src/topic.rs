@@ -455,8 +455,19 @@ impl<T: Payload> Topic<T> {
 
     /// Takes the next message, if any, without waiting.
     pub fn try_recv(&self) -> Result<Option<T>, RecvError> {
+        self.try_recv_with(|m| *m)
+    }
+
+    /// Takes the next message, if any, without waiting, and hands `read` the message where it
+    /// lies in shared memory (no copy of the whole payload on the way: a frame channel reads
+    /// only the bytes its header says are used).
+    pub fn try_recv_with<R>(&self, read: impl FnOnce(&T) -> R) -> Result<Option<R>, RecvError> {
         let sub = self.subscriber.as_ref().ok_or_else(|| RecvError::NotASubscriber(self.topic.clone()))?;
-        receive(sub)
+        match sub.receive() {
+            Ok(Some(sample)) => Ok(Some(read(sample.payload()))),
+            Ok(None) => Ok(None),
+            Err(e) => Err(RecvError::Receive(e)),
+        }
     }
 
     /// Records every peer awaited in `peers` as seen alive now (after a handshake has shown

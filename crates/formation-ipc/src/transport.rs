@@ -31,10 +31,18 @@ use crate::participant::Participant;
 use crate::resources;
 use crate::topic::{Topic, TopicOptions};
 
+/// The bytes of a frame as they lie in shared memory: on cache lines of their own (64-byte
+/// aligned, a multiple of 64 long), so that a publisher writing the next frame never shares a
+/// line with a reader still taking the last one on the other core.
+#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[repr(C)]
+#[repr(align(64))]
+pub struct Frame<const N: usize>(pub [u8; N]);
+
 /// A frame of a stage or record channel.
-pub type SmallFrame = [u8; MAX_SMALL_FRAME];
+pub type SmallFrame = Frame<MAX_SMALL_FRAME>;
 /// A frame of a blob channel.
-pub type BlobFrame = [u8; MAX_FRAME];
+pub type BlobFrame = Frame<MAX_FRAME>;
 
 /// The iceoryx2 transport (one host).
 #[derive(Debug, Clone, Copy, Default)]
@@ -103,24 +111,20 @@ fn take_frame(frame: &[u8], buf: &mut Vec<u8>) {
     buf.extend_from_slice(&frame[..used]);
 }
 
-fn publish<const N: usize>(t: &Topic<[u8; N]>, frame: &[u8]) -> Result<(), TransportError> {
+fn publish<const N: usize>(t: &Topic<Frame<N>>, frame: &[u8]) -> Result<(), TransportError> {
     if frame.len() > N {
         return Err(TransportError::TooLarge { channel: t.topic().to_owned(), len: frame.len(), max: N });
     }
-    let mut a = [0u8; N];
-    a[..frame.len()].copy_from_slice(frame);
+    let mut a = Frame([0u8; N]);
+    a.0[..frame.len()].copy_from_slice(frame);
     t.publish(&a)
         .map(|_| ())
         .map_err(|e| TransportError::Send { channel: t.topic().to_owned(), reason: e.to_string() })
 }
 
-fn receive<const N: usize>(t: &Topic<[u8; N]>, buf: &mut Vec<u8>) -> Result<bool, TransportError> {
-    match t.try_recv() {
-        Ok(Some(a)) => {
-            take_frame(&a, buf);
-            Ok(true)
-        }
-        Ok(None) => Ok(false),
+fn receive<const N: usize>(t: &Topic<Frame<N>>, buf: &mut Vec<u8>) -> Result<bool, TransportError> {
+    match t.try_recv_with(|a| take_frame(&a.0, buf)) {
+        Ok(got) => Ok(got.is_some()),
         Err(e) => Err(TransportError::Receive { channel: t.topic().to_owned(), reason: e.to_string() }),
     }
 }
@@ -520,5 +524,38 @@ impl Transport for Iceoryx2 {
         crate::purge::purge_run_files(run)
             .map(|_| ())
             .map_err(|e| TransportError::Cleanup { run: run.clone(), reason: e.to_string() })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frames_lie_on_cache_lines_of_their_own() {
+        // iceoryx2 lays a payload out by its type: 64-byte alignment and a length that is a
+        // multiple of 64 keep every frame of a channel's pool off its neighbours' lines.
+        for (align, size) in [
+            (core::mem::align_of::<SmallFrame>(), core::mem::size_of::<SmallFrame>()),
+            (core::mem::align_of::<BlobFrame>(), core::mem::size_of::<BlobFrame>()),
+        ] {
+            assert_eq!(align, 64);
+            assert_eq!(size % 64, 0, "{size} bytes");
+        }
+        assert!(core::mem::size_of::<SmallFrame>() >= MAX_SMALL_FRAME);
+        assert!(core::mem::size_of::<BlobFrame>() >= MAX_FRAME);
+    }
+
+    #[test]
+    fn a_received_frame_is_cut_to_its_declared_length() {
+        let mut f = [0u8; MAX_SMALL_FRAME];
+        f[32..36].copy_from_slice(&48u32.to_le_bytes());
+        let mut buf = Vec::new();
+        take_frame(&f, &mut buf);
+        assert_eq!(buf.len(), HEADER_LEN + 48 + MAC_LEN);
+        // A bogus length is clamped to the frame (the decoder then refuses it).
+        f[32..36].copy_from_slice(&u32::MAX.to_le_bytes());
+        take_frame(&f, &mut buf);
+        assert_eq!(buf.len(), MAX_SMALL_FRAME);
     }
 }

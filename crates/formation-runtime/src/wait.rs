@@ -223,6 +223,13 @@ impl Idler {
 
     /// Called after a poll found nothing.
     pub fn on_empty(&mut self) -> Idle {
+        self.on_empty_at(Instant::now())
+    }
+
+    /// [`Idler::on_empty`] with the time already read by the caller (a poll loop reads the
+    /// clock once per empty poll: at two cores and ten processes yielding in turn, every
+    /// nanosecond of an empty poll is paid by whichever process has work).
+    pub fn on_empty_at(&mut self, now: Instant) -> Idle {
         match self.strategy {
             WaitStrategy::Spin { spins } => {
                 for _ in 0..spins.max(1) {
@@ -241,8 +248,8 @@ impl Idler {
                 Idle::Poll
             }
             WaitStrategy::PollThenBlock { polls, block } => {
-                let since = *self.polling_since.get_or_insert_with(Instant::now);
-                if self.empty_polls < polls && since.elapsed() < self.budget {
+                let since = *self.polling_since.get_or_insert(now);
+                if self.empty_polls < polls && now.saturating_duration_since(since) < self.budget {
                     self.empty_polls += 1;
                     std::thread::yield_now();
                     Idle::Poll
@@ -486,7 +493,7 @@ impl Waiter {
                     return Err(WaitError::Timeout { waited: now - start });
                 }
             }
-            match idler.on_empty() {
+            match idler.on_empty_at(now) {
                 Idle::Poll => {}
                 Idle::Block(max) => {
                     // The wake-ups of frames the polls already took would end the block at once
@@ -618,6 +625,26 @@ mod tests {
         );
         assert_eq!(idler.on_empty(), Idle::Poll);
         assert_eq!(idler.on_empty(), Idle::Block(Duration::from_millis(1)));
+    }
+
+    #[test]
+    fn the_budget_runs_on_the_callers_clock() {
+        // The poll loop hands the idler the time it read for its own checks: the budget is
+        // measured from the first empty poll's time to the current one's, not by a clock of
+        // the idler's own (so a loop reading the time once per poll sees the same phase).
+        let ptb = WaitStrategy::PollThenBlock { polls: 1000, block: Duration::from_millis(5) };
+        let mut idler = Idler::with_budget(ptb, Duration::from_millis(1));
+        let t0 = Instant::now();
+        assert_eq!(idler.on_empty_at(t0), Idle::Poll);
+        assert_eq!(idler.on_empty_at(t0 + Duration::from_micros(999)), Idle::Poll);
+        assert_eq!(idler.on_empty_at(t0 + Duration::from_millis(1)), Idle::Block(Duration::from_millis(5)));
+        // A wake-up starts a new phase at the next empty poll's time.
+        idler.on_notified();
+        let t1 = t0 + Duration::from_secs(1);
+        assert_eq!(idler.on_empty_at(t1), Idle::Poll);
+        assert_eq!(idler.on_empty_at(t1 + Duration::from_micros(500)), Idle::Poll);
+        // A time before the phase began (a caller's stale reading) does not underflow.
+        assert_eq!(idler.on_empty_at(t0), Idle::Poll);
     }
 
     #[test]

@@ -136,6 +136,8 @@ struct Agent<'a> {
     /// The admitted members of the run, once started.
     coordinator: Peer,
     neighbour_peers: Vec<Peer>,
+    /// The neighbours and the coordinator: the peers a Method II stage waits on (scratch).
+    awaited: Vec<Peer>,
     acked: u64,
     report: AgentReport,
     frame: Vec<u8>,
@@ -170,6 +172,7 @@ impl<'a> Agent<'a> {
             local,
             up: vec![Uplink::default(); n],
             neighbour_peers: neighbours.iter().map(|&j| Peer::any(Role::Agent(j))).collect(),
+            awaited: Vec::with_capacity(k + 1),
             neighbours,
             have: vec![false; k],
             seq_up: vec![None; k],
@@ -519,13 +522,16 @@ impl<'a> Agent<'a> {
             let skipped = &mut self.report.skipped;
             let seq_ctl = &mut self.seq_ctl;
             let acked = &mut self.acked;
+            // Not at the first poll: control frames are read between steps, and one that
+            // arrives during this wait is pending at the latest when the poll phase ends.
+            let mut first = true;
             let got = self.waiter.until(link, deadline, &coordinator, |link, fresh| loop {
                 if !link.recv_down(inbox).map_err(|e| PeerFault::Transport(e.to_string()))? {
                     // The coordinator stops the run (a robot died, say) while its agents wait
                     // for a downlink that will not come: they leave at once. A control frame
                     // wakes the agent, so it is read after wake-ups, not at every empty poll.
                     // (Acks read here advance the record window as between steps.)
-                    if fresh {
+                    if fresh && !core::mem::take(&mut first) {
                         let mut ctl =
                             ControlIn { codec, inbox, seq: seq_ctl, coordinator: admitted, skipped };
                         ctl.between_steps(link, acked)?;
@@ -579,11 +585,13 @@ impl<'a> Agent<'a> {
                 neighbour_peers,
                 coordinator,
                 waiter,
+                awaited,
                 ..
             } = &mut *self;
-            let mut awaited: Vec<Peer> = neighbour_peers.clone();
+            awaited.clear();
+            awaited.extend_from_slice(neighbour_peers);
             awaited.push(*coordinator);
-            let r = waiter.until(link, deadline, &awaited, |link, _| {
+            let r = waiter.until(link, deadline, awaited, |link, _| {
                 for (i, &j) in neighbours.iter().enumerate() {
                     // Until this neighbour's uplink is in, or nothing more is waiting from it (a
                     // frame dropped here may hide the neighbour's own behind it).

@@ -244,6 +244,8 @@ struct Coordinator<'s, 'b> {
     wait_s: f64,
     wait_max_s: f64,
     stage_count: u64,
+    /// Which robots' uplinks the stage being gathered has (scratch of `gather`).
+    have: Vec<bool>,
     frame: Vec<u8>,
     inbox: Vec<u8>,
     /// Frames that did not open (forged, corrupted, another run's), dropped.
@@ -283,6 +285,7 @@ impl<'s, 'b> Coordinator<'s, 'b> {
             wait_s: 0.0,
             wait_max_s: 0.0,
             stage_count: 0,
+            have: vec![false; n],
             frame: Vec::with_capacity(crate::protocol::wire::MAX_FRAME),
             inbox: Vec::with_capacity(crate::protocol::wire::MAX_FRAME),
             ignored: 0,
@@ -762,13 +765,13 @@ impl<'s, 'b> Coordinator<'s, 'b> {
     ) -> Result<(), End> {
         let n = self.n();
         let want = StageKey { step, stage, t: at.t };
-        let mut have = vec![false; n];
         let waited = Clock::now();
         let deadline = waited + self.spec.timeout;
         let names = &self.sc.names;
-        let Self { codec, inbox, seq_up, members, up, waiter, ignored, .. } = &mut *self;
-        let peers: Vec<Peer> = members.clone();
-        let r = waiter.until(link, deadline, &peers, |link, _| {
+        let Self { codec, inbox, seq_up, members, up, waiter, ignored, have, .. } = &mut *self;
+        have.iter_mut().for_each(|h| *h = false);
+        let members: &[Peer] = members;
+        let r = waiter.until(link, deadline, members, |link, _| {
             for j in 0..n {
                 // Until robot j's uplink is in or nothing more is waiting from it.
                 while !have[j] {
@@ -809,11 +812,11 @@ impl<'s, 'b> Coordinator<'s, 'b> {
                     have[j] = true;
                 }
             }
-            Ok(Polled::first_missing(&have))
+            Ok(Polled::first_missing(have))
         });
         self.note_wait(waited);
         if let Err(e) = r {
-            let awaited: Vec<usize> = (0..n).filter(|&j| !have[j]).collect();
+            let awaited: Vec<usize> = (0..n).filter(|&j| !self.have[j]).collect();
             return Err(self.blame(link, e, &awaited));
         }
         Ok(())
