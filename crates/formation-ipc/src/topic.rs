@@ -463,11 +463,7 @@ impl<T: Payload> Topic<T> {
     /// only the bytes its header says are used).
     pub fn try_recv_with<R>(&self, read: impl FnOnce(&T) -> R) -> Result<Option<R>, RecvError> {
         let sub = self.subscriber.as_ref().ok_or_else(|| RecvError::NotASubscriber(self.topic.clone()))?;
-        match sub.receive() {
-            Ok(Some(sample)) => Ok(Some(read(sample.payload()))),
-            Ok(None) => Ok(None),
-            Err(e) => Err(RecvError::Receive(e)),
-        }
+        receive_with(sub, read)
     }
 
     /// Records every peer awaited in `peers` as seen alive now (after a handshake has shown
@@ -510,7 +506,7 @@ impl<T: Payload> Topic<T> {
             peers,
             |peers| {
                 let Some(sub) = sub else { return Ok(Flow::Continue) };
-                while let Some(msg) = receive(sub)? {
+                while let Some(msg) = receive_with(sub, |m| *m)? {
                     if on_msg(msg, peers) == Flow::Done {
                         return Ok(Flow::Done);
                     }
@@ -587,10 +583,13 @@ impl<T: Payload> Topic<T> {
     }
 }
 
-/// Takes the next sample of `sub`, if any, as a copy.
-fn receive<T: Payload>(sub: &Subscriber<ipc::Service, T, ()>) -> Result<Option<T>, RecvError> {
+/// The next sample of `sub`, if any, read where it lies by `read`.
+fn receive_with<T: Payload, R>(
+    sub: &Subscriber<ipc::Service, T, ()>,
+    read: impl FnOnce(&T) -> R,
+) -> Result<Option<R>, RecvError> {
     match sub.receive() {
-        Ok(Some(sample)) => Ok(Some(*sample.payload())),
+        Ok(Some(sample)) => Ok(Some(read(sample.payload()))),
         Ok(None) => Ok(None),
         Err(e) => Err(RecvError::Receive(e)),
     }

@@ -453,11 +453,12 @@ impl Waiter {
     /// arrived in time is taken).
     ///
     /// Its second argument says whether frames the wait is not for may have arrived since the
-    /// last poll: true at the first poll, after a wake-up (or one found pending) and after every
-    /// liveness check, false in between. A poll that also watches a channel it does not wait on
-    /// (an agent's `ctl` while it waits for its downlink) reads it then, not at every empty
-    /// poll: such frames wake the process, so one is read at the latest when the poll phase
-    /// ends, or at the next check under strategies that never block.
+    /// last look: true after a wake-up (or one found pending) and after every liveness check,
+    /// false at the first poll (the caller has just looked, between its waits) and in between.
+    /// A poll that also watches a channel it does not wait on (an agent's `ctl` while it waits
+    /// for its downlink) reads it then, not at every empty poll: such frames wake the process,
+    /// so one is read at the latest when the poll phase ends, or at the next check under
+    /// strategies that never block.
     pub fn until<L, T, E>(
         &mut self,
         link: &mut L,
@@ -470,7 +471,7 @@ impl Waiter {
     {
         let start = Instant::now();
         let mut idler = Idler::new(self.strategy);
-        let mut fresh = true;
+        let mut fresh = false;
         loop {
             let on = match poll(link, fresh).map_err(WaitError::Poll)? {
                 Polled::Ready(v) => return Ok(v),

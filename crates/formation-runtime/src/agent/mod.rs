@@ -136,7 +136,8 @@ struct Agent<'a> {
     /// The admitted members of the run, once started.
     coordinator: Peer,
     neighbour_peers: Vec<Peer>,
-    /// The neighbours and the coordinator: the peers a Method II stage waits on (scratch).
+    /// The neighbours and the coordinator, as admitted (`peers()`, set when stepping
+    /// starts): the peers a Method II stage waits on.
     awaited: Vec<Peer>,
     acked: u64,
     report: AgentReport,
@@ -172,7 +173,7 @@ impl<'a> Agent<'a> {
             local,
             up: vec![Uplink::default(); n],
             neighbour_peers: neighbours.iter().map(|&j| Peer::any(Role::Agent(j))).collect(),
-            awaited: Vec::with_capacity(k + 1),
+            awaited: Vec::new(),
             neighbours,
             have: vec![false; k],
             seq_up: vec![None; k],
@@ -449,8 +450,9 @@ impl<'a> Agent<'a> {
     fn integrate(&mut self, link: &mut dyn AgentLink, sc: &Scenario) -> Result<(), Stop> {
         let p = &sc.problem;
         // Every peer was admitted (the handshake is done): from now on one that is gone left.
-        let all = self.peers();
-        link.check_peers(&all).map_err(|g| PeerFault::Gone { role: g.peer.role, evidence: g.evidence })?;
+        self.awaited = self.peers();
+        link.check_peers(&self.awaited)
+            .map_err(|g| PeerFault::Gone { role: g.peer.role, evidence: g.evidence })?;
         let start = Clock::now();
         let mut grid = sc.sim.grid(&p.kinks());
         let mut stepper = Stepper::new(sc.sim.integrator, self.local.len());
@@ -480,8 +482,8 @@ impl<'a> Agent<'a> {
             self.report.steps = step;
             debug!(step, t = t1, "step done");
             self.waiter
-                .checkpoint(link, &all)
-                .map_err(|e| Stop::from_wait::<Stop>(e.lift(), &all, self.spec.timeout))?;
+                .checkpoint(link, &self.awaited)
+                .map_err(|e| Stop::from_wait::<Stop>(e.lift(), &self.awaited, self.spec.timeout))?;
         }
         self.report.wall_s = start.elapsed().as_secs_f64();
         Ok(())
@@ -522,16 +524,14 @@ impl<'a> Agent<'a> {
             let skipped = &mut self.report.skipped;
             let seq_ctl = &mut self.seq_ctl;
             let acked = &mut self.acked;
-            // Not at the first poll: control frames are read between steps, and one that
-            // arrives during this wait is pending at the latest when the poll phase ends.
-            let mut first = true;
             let got = self.waiter.until(link, deadline, &coordinator, |link, fresh| loop {
                 if !link.recv_down(inbox).map_err(|e| PeerFault::Transport(e.to_string()))? {
                     // The coordinator stops the run (a robot died, say) while its agents wait
                     // for a downlink that will not come: they leave at once. A control frame
-                    // wakes the agent, so it is read after wake-ups, not at every empty poll.
-                    // (Acks read here advance the record window as between steps.)
-                    if fresh && !core::mem::take(&mut first) {
+                    // wakes the agent, so it is read after wake-ups, not at every empty poll
+                    // (nor at the first: control frames are also read between steps). Acks read
+                    // here advance the record window as between steps.
+                    if fresh {
                         let mut ctl =
                             ControlIn { codec, inbox, seq: seq_ctl, coordinator: admitted, skipped };
                         ctl.between_steps(link, acked)?;
@@ -583,14 +583,10 @@ impl<'a> Agent<'a> {
                 up,
                 report,
                 neighbour_peers,
-                coordinator,
                 waiter,
                 awaited,
                 ..
             } = &mut *self;
-            awaited.clear();
-            awaited.extend_from_slice(neighbour_peers);
-            awaited.push(*coordinator);
             let r = waiter.until(link, deadline, awaited, |link, _| {
                 for (i, &j) in neighbours.iter().enumerate() {
                     // Until this neighbour's uplink is in, or nothing more is waiting from it (a
