@@ -23,7 +23,7 @@ fn variant(dir: &Path, name: &str, extra: &str) -> PathBuf {
 
 fn run_sampled(path: &Path, method: &str, out: &Path, extra: &[&str]) -> std::process::Output {
     Command::new(formation_bin())
-        .args(["run", "--clock", "sampled", "--quiet", "--method", method, "--out"])
+        .args(["run", "--clock", "sampled", "--quiet", "--replace", "--method", method, "--out"])
         .arg(out)
         .arg(path)
         .args(extra)

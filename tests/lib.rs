@@ -326,3 +326,28 @@ pub const REALTIME_AGREE: &str = "[control]\nperiod = 0.002\n\n[network]\ndelay 
 pub const PENALTY_BAND: (f64, f64) = (2.0, 0.25);
 /// Method I's band (see [`PENALTY_BAND`]).
 pub const LAGRANGE_BAND: (f64, f64) = (3.0, 0.02);
+
+/// The pid of the process of `run` whose command line contains `role` (`coordinator`, or
+/// `--robot\0<k>\0`), waiting up to 20 s for it to appear.
+pub fn pid_of(run: &str, role: &str) -> i32 {
+    let t0 = Instant::now();
+    loop {
+        let found = processes_with(role).into_iter().find(|&p| {
+            let cmd =
+                String::from_utf8_lossy(&std::fs::read(format!("/proc/{p}/cmdline")).unwrap_or_default())
+                    .into_owned();
+            cmd.contains(run) && !cmd.contains("launch")
+        });
+        if let Some(p) = found {
+            return p as i32;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(20), "no process of {run} matching {role:?}");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Sends `sig` to `pid`.
+#[allow(unsafe_code)] // libc::kill of a process the test started
+pub fn signal(pid: i32, sig: i32) {
+    unsafe { libc::kill(pid, sig) };
+}

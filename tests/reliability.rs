@@ -10,32 +10,9 @@ use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
 use formation_tests::{
-    config, finish, formation_bin, leftovers, long_scenario, processes_with, run_to, serial, start, summary,
-    unique, wait_rows,
+    config, finish, formation_bin, leftovers, long_scenario, pid_of, processes_with, run_to, serial, signal,
+    start, summary, unique, wait_rows,
 };
-
-/// The pid of the process of `run` whose command line contains `role` (`coordinator`, or
-/// `--robot\0<k>\0`), waiting up to 20 s for it to appear.
-fn pid_of(run: &str, role: &str) -> i32 {
-    let t0 = Instant::now();
-    loop {
-        let found = processes_with(role).into_iter().find(|&p| {
-            let cmd =
-                String::from_utf8_lossy(&std::fs::read(format!("/proc/{p}/cmdline")).unwrap_or_default())
-                    .into_owned();
-            cmd.contains(run) && !cmd.contains("launch")
-        });
-        if let Some(p) = found {
-            return p as i32;
-        }
-        assert!(t0.elapsed() < Duration::from_secs(20), "no process of {run} matching {role:?}");
-        std::thread::sleep(Duration::from_millis(20));
-    }
-}
-
-fn signal(pid: i32, sig: i32) {
-    unsafe { libc::kill(pid, sig) };
-}
 
 fn agent(k: usize) -> String {
     format!("--robot\u{0}{k}\u{0}")

@@ -37,6 +37,7 @@
 
 #![warn(missing_docs)]
 
+pub mod claim;
 pub mod fan_in;
 pub mod limits;
 pub mod liveness;

@@ -18,8 +18,8 @@ use std::time::{Duration, Instant};
 use formation_runtime::ids::{Member, Peer, RunId};
 use formation_runtime::protocol::wire::{HEADER_LEN, MAC_LEN, MAX_FRAME, MAX_SMALL_FRAME};
 use formation_runtime::transport::{
-    AgentLink, AgentPlan, CoordinatorLink, CoordinatorPlan, Evidence, Inputs, Link, PeerGone, Transport,
-    TransportError, BLOB_CAPACITY, RECORD_CAPACITY,
+    AgentLink, AgentPlan, CoordinatorLink, CoordinatorPlan, Evidence, Inputs, Link, PeerGone, RunClaim,
+    Transport, TransportError, BLOB_CAPACITY, RECORD_CAPACITY,
 };
 use iceoryx2::port::listener::Listener;
 use iceoryx2::prelude::*;
@@ -517,6 +517,10 @@ impl Transport for Iceoryx2 {
         let n = plan.n();
         resources::ensure_fds("coordinator", if plan.uplinks { 2 * n } else { 0 }, n)?;
         resources::check_shm(plan)
+    }
+
+    fn claim(&self, run: &RunId) -> Result<RunClaim, TransportError> {
+        crate::claim::claim_run_id(run).map(RunClaim::holding)
     }
 
     fn cleanup(&self, run: &RunId) -> Result<(), TransportError> {

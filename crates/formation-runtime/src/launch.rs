@@ -5,7 +5,6 @@
 //! ends with a `summary.json` (written here when the coordinator could not) and a
 //! `trajectory.csv` of whole rows.
 
-use std::fs::OpenOptions;
 use std::io::Write;
 use std::os::unix::process::{CommandExt, ExitStatusExt};
 use std::path::{Path, PathBuf};
@@ -52,6 +51,8 @@ pub struct LaunchOptions {
     /// Where each process runs and what it is told beyond the common options (default: all
     /// here, nothing more).
     pub placement: Placement,
+    /// What to do when the output folder holds an earlier run's results.
+    pub existing: crate::output::dir::Existing,
 }
 
 /// Where the processes of a run run (`formation launch --hosts`), and the arguments a
@@ -112,11 +113,7 @@ fn spawn(
     pgid: i32,
     secret: &RunSecret,
 ) -> Result<Child> {
-    let stderr = OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(log)
-        .with_context(|| format!("cannot open {}", log.display()))?;
+    let stderr = crate::output::dir::append_private(log)?;
     let mut cmd = match prefix.split_first() {
         Some((first, rest)) => {
             let mut c = Command::new(first);
@@ -199,7 +196,10 @@ pub fn launch<T: Transport>(
         ))?,
     };
     let out = opts.out.clone().unwrap_or_else(|| PathBuf::from("runs").join(run.as_str()));
-    crate::output::prepare_run_dir(&out, &sc)?;
+    // Both claims hold until every child is reaped: the run id on this host (a second launch
+    // under a live id is refused here), then the output folder (one run writes into it).
+    let _id_claim = transport.claim(&run)?;
+    let _dir_claim = crate::output::prepare_run_dir(&out, run.as_str(), &sc, opts.existing)?;
     let secret = RunSecret::generate()?;
     let realtime = opts.clock == crate::realtime::ClockMode::Realtime;
     // A real-time run can be steered from outside (`formation steer`): the secret stays in the

@@ -3,7 +3,7 @@
 //! Every line is written through to the file at once, so
 //! a process that is killed loses nothing it logged.
 
-use std::fs::{File, OpenOptions};
+use std::fs::File;
 use std::path::Path;
 use std::sync::Mutex;
 
@@ -29,14 +29,10 @@ fn filter(default_filter: &str) -> tracing_subscriber::EnvFilter {
 /// Installs the global subscriber writing to `path` (appending), filtered by `RUST_LOG` or else
 /// by `default_filter` (an `EnvFilter` directive string).
 pub fn to_file(path: &Path, default_filter: &str) -> Result<()> {
-    if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        crate::output::dir::ensure(dir)?;
     }
-    let file: File = OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(path)
-        .with_context(|| format!("cannot open the log file {}", path.display()))?;
+    let file: File = crate::output::dir::append_private(path).context("cannot open the log file")?;
     tracing_subscriber::fmt()
         .with_env_filter(filter(default_filter))
         .with_ansi(false)

@@ -41,6 +41,23 @@ pub const RECORD_CAPACITY: usize = RECORD_WINDOW as usize + 64;
 /// Frames of one sender the `status` and `ctl` channels hold unread.
 pub const BLOB_CAPACITY: usize = 64;
 
+/// What a transport holds for a run while it lasts ([`Transport::claim`]); released when dropped.
+#[derive(Default)]
+pub struct RunClaim(Option<Box<dyn std::any::Any + Send>>);
+
+impl RunClaim {
+    /// A claim that holds `what` (a lock, say) until it is dropped.
+    pub fn holding(what: impl std::any::Any + Send) -> Self {
+        Self(Some(Box::new(what)))
+    }
+}
+
+impl std::fmt::Debug for RunClaim {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(if self.0.is_some() { "RunClaim(held)" } else { "RunClaim(none)" })
+    }
+}
+
 /// The channels an agent needs.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct AgentPlan {
@@ -136,6 +153,9 @@ pub enum TransportError {
     /// said before any process starts, a bad option like any other.
     #[error("{0}")]
     Config(String),
+    /// The run id (or another resource of the run) is held by a live run.
+    #[error("{0}")]
+    InUse(String),
     /// Cleaning up failed.
     #[error("cleaning up run {run}: {reason}")]
     Cleanup {
@@ -269,6 +289,15 @@ pub trait Transport {
     fn check_resources(&self, plan: &CoordinatorPlan) -> Result<(), TransportError> {
         let _ = plan;
         Ok(())
+    }
+
+    /// Claims `run` for one launch before any process starts, so that a second launch under a
+    /// live run's id is refused up front ([`TransportError::InUse`]) instead of breaking into
+    /// the first run. The claim holds while the returned value lives. The default claims
+    /// nothing (a transport whose runs cannot meet each other).
+    fn claim(&self, run: &RunId) -> Result<RunClaim, TransportError> {
+        let _ = run;
+        Ok(RunClaim::default())
     }
 
     /// Removes what the transport keeps of `run` once every process of it is gone (reaped).

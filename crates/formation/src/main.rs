@@ -116,6 +116,10 @@ enum Command {
         /// Seed of the network model (default `[network].seed`, else 1).
         #[arg(long)]
         seed: Option<u64>,
+        /// --out may hold an earlier run's results: replace them (without it, such a folder is
+        /// refused). A folder another run is writing into is refused either way.
+        #[arg(long)]
+        replace: bool,
     },
     /// Run a scenario with every robot as its own process (coordinator + one agent per robot).
     ///
@@ -157,6 +161,10 @@ enum Command {
         /// --transport zenoh.
         #[arg(long, value_name = "FILE")]
         hosts: Option<PathBuf>,
+        /// --out may hold an earlier run's results: replace them (without it, such a folder is
+        /// refused). A folder another run is writing into is refused either way.
+        #[arg(long)]
+        replace: bool,
     },
     /// One robot of a multi-process run (started by `launch` or scripts/launch.sh).
     Agent {
@@ -721,7 +729,7 @@ fn main() -> ExitCode {
     match &cli.command {
         Command::Agent { scenario, run, robot, method, log_dir, log_stderr, time, rt, secret } => {
             let log = (!log_stderr).then(|| format!("agent-{robot}.log"));
-            return role(run, log_dir.as_deref(), log.as_deref(), |run, dir, termination| {
+            return role(run, log_dir.as_deref(), log.as_deref(), false, |run, dir, termination| {
                 let secret = secret.obtain(run, dir, false)?;
                 let spec = rt.spec(run, scenario.clone(), *method, time, secret, termination);
                 match rt.transport {
@@ -732,7 +740,7 @@ fn main() -> ExitCode {
         }
         Command::Coordinator { scenario, run, method, out, log_stderr, time, rt, secret } => {
             let log = (!log_stderr).then_some("coordinator.log");
-            return role(run, out.as_deref(), log, |run, dir, termination| {
+            return role(run, out.as_deref(), log, true, |run, dir, termination| {
                 let secret = secret.obtain(run, dir, true)?;
                 let spec = rt.spec(run, scenario.clone(), *method, time, secret, termination);
                 match rt.transport {
@@ -751,7 +759,7 @@ fn main() -> ExitCode {
         .with_writer(std::io::stderr)
         .init();
     match cli.command {
-        Command::Run { scenario, method, time, out, quiet, form, mcap, clock, seed } => {
+        Command::Run { scenario, method, time, out, quiet, form, mcap, clock, seed, replace } => {
             let opts = RunOptions {
                 scenario,
                 method: method.map(Into::into),
@@ -761,6 +769,7 @@ fn main() -> ExitCode {
                 form: form.into(),
                 clock: clock.into(),
                 seed,
+                existing: existing(replace),
             };
             match execute(&opts) {
                 Ok(r) => {
@@ -785,7 +794,7 @@ fn main() -> ExitCode {
                 Err(e) => report(e),
             }
         }
-        Command::Launch { scenario, method, out, time, rt, run, quiet, mcap, hosts } => {
+        Command::Launch { scenario, method, out, time, rt, run, quiet, mcap, hosts, replace } => {
             // The processes load the scenario themselves; its warnings are shown here once.
             if let Some(w) =
                 Scenario::load_with(&scenario, &time.overrides()).ok().and_then(|sc| sc.warning_text())
@@ -830,6 +839,7 @@ fn main() -> ExitCode {
                 exe: hosts.as_ref().and_then(|h| h.exe.clone()),
                 placement: launch::Placement::default(),
                 clock: rt.clock.into(),
+                existing: existing(replace),
             };
             let launched = match rt.transport {
                 TransportArg::Iceoryx2 => launch::launch(&Iceoryx2, &opts, &termination),
@@ -1050,6 +1060,16 @@ fn main() -> ExitCode {
     }
 }
 
+/// `--replace`.
+fn existing(replace: bool) -> formation_runtime::output::dir::Existing {
+    use formation_runtime::output::dir::Existing;
+    if replace {
+        Existing::Replace
+    } else {
+        Existing::Refuse
+    }
+}
+
 /// `--mcap FILE` of `run` and `launch`: the recording of the finished run in `dir`.
 fn export_mcap(dir: &std::path::Path, file: &std::path::Path, quiet: bool) -> anyhow::Result<()> {
     formation::replay::mcap::export(dir, None, file)?;
@@ -1079,11 +1099,14 @@ fn report(e: anyhow::Error) -> ExitCode {
 
 /// Runs an agent or coordinator of run `run`: its log goes to `<dir>/<log>` (dir: the given
 /// folder or runs/<run id>/), or to stderr without `log`; errors before the log exists go to
-/// stderr (which the launcher appends to the same file).
+/// stderr (which the launcher appends to the same file). The coordinator (`writes`) joins its
+/// launcher's claim of the folder, or claims it when started by hand; an agent only makes sure
+/// the folder of its log exists.
 fn role(
     run: &str,
     dir: Option<&std::path::Path>,
     log: Option<&str>,
+    writes: bool,
     f: impl FnOnce(&RunId, &std::path::Path, Termination) -> anyhow::Result<u8>,
 ) -> ExitCode {
     let run = match RunId::new(run) {
@@ -1096,12 +1119,14 @@ fn role(
         Ok(t) => t,
         Err(e) => return report(anyhow::anyhow!("cannot install the signal handler: {e}")),
     };
-    let r = formation_runtime::output::create_run_dir(&dir)
-        .and_then(|()| match log {
-            Some(log) => logging::to_file(&dir.join(log), LOG_FILTER),
-            None => logging::to_stderr(LOG_FILTER),
+    use formation_runtime::output::dir;
+    let claim = if writes { dir::join(&dir, run.as_str()) } else { dir::ensure(&dir).map(|()| None) };
+    let r = claim
+        .and_then(|claim| match log {
+            Some(log) => logging::to_file(&dir.join(log), LOG_FILTER).map(|()| claim),
+            None => logging::to_stderr(LOG_FILTER).map(|()| claim),
         })
-        .and_then(|()| f(&run, &dir, termination));
+        .and_then(|_claim| f(&run, &dir, termination));
     match r {
         Ok(code) => ExitCode::from(code),
         Err(e) => {

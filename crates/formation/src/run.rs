@@ -7,6 +7,7 @@ use anyhow::Result;
 use formation_core::method::MethodKind;
 use formation_core::sim::{Outcome, Simulation};
 
+use formation_runtime::output::dir::{Existing, RunDir};
 use formation_runtime::output::RunFailure;
 use formation_runtime::output::{default_out_dir, ChoiceSummary, RunForm, Summary, TrajectoryWriter};
 use formation_runtime::progress::Progress;
@@ -32,6 +33,8 @@ pub struct RunOptions {
     pub clock: ClockMode,
     /// `--seed`: the network model's seed (else `[network].seed`).
     pub seed: Option<u64>,
+    /// What to do when `out` holds an earlier run's results (`--replace`).
+    pub existing: Existing,
 }
 
 /// What a run produced.
@@ -63,7 +66,8 @@ pub fn execute(opts: &RunOptions) -> Result<RunResult> {
         }
     }
     let method = sc.build_method(kind, opts.form)?;
-    let (out_dir, mut traj) = outputs(opts, &sc, kind)?;
+    let (claim, mut traj) = outputs(opts, &sc, kind)?;
+    let out_dir = claim.path().to_path_buf();
 
     let mut sim = Simulation::new(sc.problem.clone(), method, &sc.init, sc.sim)
         .map_err(|e| anyhow::anyhow!("{}: cannot start: {e}", sc.path.display()))?;
@@ -96,11 +100,13 @@ pub fn execute(opts: &RunOptions) -> Result<RunResult> {
 
 /// The run folder (prepared: private, room for the trajectory) and its trajectory file, with
 /// the columns every clock writes (headings, a moving target's columns).
-fn outputs(opts: &RunOptions, sc: &Scenario, kind: MethodKind) -> Result<(PathBuf, TrajectoryWriter)> {
+fn outputs(opts: &RunOptions, sc: &Scenario, kind: MethodKind) -> Result<(RunDir, TrajectoryWriter)> {
     let out_dir = opts.out.clone().unwrap_or_else(|| default_out_dir(sc.name(), kind.name()));
-    formation_runtime::output::prepare_run_dir(&out_dir, sc)?;
+    let name =
+        out_dir.file_name().map_or_else(|| "formation-run".into(), |n| n.to_string_lossy().into_owned());
+    let claim = formation_runtime::output::prepare_run_dir(&out_dir, &name, sc, opts.existing)?;
     let traj = TrajectoryWriter::for_problem(&out_dir, &sc.names, &sc.problem)?;
-    Ok((out_dir, traj))
+    Ok((claim, traj))
 }
 
 /// `--clock sampled`: every robot on its own virtual clock, the network modelled; the same
@@ -111,7 +117,8 @@ fn execute_sampled(opts: &RunOptions, sc: &Scenario, kind: MethodKind) -> Result
         anyhow::bail!("--clock sampled runs the split form (each robot its own controller): drop --form");
     }
     let comm = sampled::with_seed(&sc.comm, opts.seed);
-    let (out_dir, mut traj) = outputs(opts, sc, kind)?;
+    let (claim, mut traj) = outputs(opts, sc, kind)?;
+    let out_dir = claim.path().to_path_buf();
     let mut progress =
         Progress::new(format!("{} · {} · sampled", sc.name(), kind.name()), sc.sim.t_final, opts.quiet);
     let mut write_err: Option<anyhow::Error> = None;

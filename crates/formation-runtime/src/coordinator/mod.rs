@@ -10,7 +10,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::{Duration, Instant as Clock};
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use formation_core::method::{Downlink, MethodKind, RobotKinematics, Split, Uplink};
 use formation_core::metrics::MetricsAccumulator;
 use formation_core::sim::{Outcome, Probe, SimCause, SimError};
@@ -334,7 +334,7 @@ impl<'s, 'b> Coordinator<'s, 'b> {
         for h in &hellos {
             info!(robot = h.robot, name = %h.name, pid = h.pid, instance = format!("{:016x}", h.instance), "agent admitted");
         }
-        std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+        crate::output::dir::ensure(out)?;
         if self.spec.clock == crate::realtime::ClockMode::Realtime {
             return self.run_realtime(link, method, kind, out, &hellos);
         }

@@ -1,10 +1,13 @@
 //! Run outputs: `trajectory.csv` (written here, read back by [`read_trajectory`]), `summary.json`
 //! ([`Summary`]), and the output folder's name.
 
+mod atomic;
 mod comm;
+pub mod dir;
 mod read;
 mod summary;
 
+pub use atomic::{kind_of, output_target, write_atomically};
 pub use comm::{CommEvent, CommSummary, LinkComm, Percentiles, RobotComm, EVENTS_KEPT};
 pub use read::{read_trajectory, Trajectory};
 pub use summary::{
@@ -42,34 +45,32 @@ pub fn timestamp() -> String {
     format!("{y:04}{m:02}{d:02}T{:02}{:02}{:02}Z", rem / 3600, (rem / 60) % 60, rem % 60)
 }
 
-/// `runs/<scenario>-<method>-<timestamp>/`
+/// `runs/<scenario>-<method>-<timestamp>/`, or with `-2`, `-3`, … appended when a run of the
+/// same second took that name.
 pub fn default_out_dir(scenario: &str, method: &str) -> PathBuf {
-    PathBuf::from("runs").join(format!("{scenario}-{method}-{}", timestamp()))
-}
-
-/// Creates the run folder of `sc` (see [`create_run_dir`]) and refuses it if its file system
-/// cannot hold the run's trajectory: the one preparation `run` and `launch` share.
-pub fn prepare_run_dir(dir: &Path, sc: &formation_scenario::Scenario) -> Result<()> {
-    create_run_dir(dir)?;
-    let steps = sc.sim.grid(&sc.problem.kinks()).planned_steps() as u64;
-    crate::space::check_output_space(dir, steps, sc.problem.n())
-}
-
-/// Creates the run folder (and its parents) readable and writable by its owner only: the run's
-/// outputs and logs are nobody else's business.
-pub fn create_run_dir(dir: &Path) -> Result<()> {
-    use std::os::unix::fs::{DirBuilderExt, PermissionsExt};
-    std::fs::DirBuilder::new()
-        .recursive(true)
-        .mode(0o700)
-        .create(dir)
-        .with_context(|| format!("cannot create the output folder {}", dir.display()))?;
-    let meta = std::fs::metadata(dir).with_context(|| format!("cannot read {}", dir.display()))?;
-    if meta.permissions().mode() & 0o022 != 0 {
-        std::fs::set_permissions(dir, std::fs::Permissions::from_mode(0o700))
-            .with_context(|| format!("cannot make {} private (chmod 700)", dir.display()))?;
+    let base = format!("{scenario}-{method}-{}", timestamp());
+    let mut dir = PathBuf::from("runs").join(&base);
+    let mut k = 2;
+    while dir.exists() {
+        dir = PathBuf::from("runs").join(format!("{base}-{k}"));
+        k += 1;
     }
-    Ok(())
+    dir
+}
+
+/// Claims the run folder of run `run` of `sc` (see [`dir::claim`]) and refuses it if its file
+/// system cannot hold the run's trajectory: the one preparation `run` and `launch` share. The
+/// claim holds while the returned [`dir::RunDir`] lives.
+pub fn prepare_run_dir(
+    dir: &Path,
+    run: &str,
+    sc: &formation_scenario::Scenario,
+    existing: dir::Existing,
+) -> Result<dir::RunDir> {
+    let claimed = dir::claim(dir, run, existing)?;
+    let steps = sc.sim.grid(&sc.problem.kinks()).planned_steps() as u64;
+    crate::space::check_output_space(dir, steps, sc.problem.n())?;
+    Ok(claimed)
 }
 
 /// Writes `x` in the shortest form that reads back to the same double: Rust's shortest
@@ -151,7 +152,7 @@ impl TrajectoryWriter {
 
     fn open(dir: &Path, names: &[String], headings: bool, target: Option<Motion>) -> Result<Self> {
         let path = dir.join("trajectory.csv");
-        let mut file = File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
+        let mut file = dir::create_private(&path)?;
         file.write_all(header(names, headings, target.is_some()).as_bytes())
             .with_context(|| format!("cannot write {}", path.display()))?;
         Ok(Self { file, buf: String::with_capacity(WRITE_CHUNK + 4096), path, headings, target })

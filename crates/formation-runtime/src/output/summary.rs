@@ -354,7 +354,8 @@ impl Summary {
         let path = dir.join("summary.json");
         let tmp = dir.join(".summary.json.tmp");
         let text = serde_json::to_string_pretty(self).context("cannot encode the summary")?;
-        std::fs::write(&tmp, text + "\n").with_context(|| format!("cannot write {}", tmp.display()))?;
+        std::io::Write::write_all(&mut super::dir::create_private(&tmp)?, (text + "\n").as_bytes())
+            .with_context(|| format!("cannot write {}", tmp.display()))?;
         std::fs::rename(&tmp, &path).with_context(|| format!("cannot write {}", path.display()))?;
         Ok(path)
     }

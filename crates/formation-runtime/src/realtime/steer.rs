@@ -196,7 +196,10 @@ impl Mailbox {
     pub fn create(run_dir: &Path) -> std::io::Result<Self> {
         use std::os::unix::fs::DirBuilderExt;
         let dir = mailbox(run_dir);
-        std::fs::DirBuilder::new().recursive(true).mode(0o700).create(&dir)?;
+        match std::fs::DirBuilder::new().mode(0o700).create(&dir) {
+            Err(e) if e.kind() != std::io::ErrorKind::AlreadyExists => return Err(e),
+            _ => {}
+        }
         Ok(Self { dir, seen: HashSet::new(), refused: 0 })
     }
 

@@ -11,8 +11,6 @@ mod protobuf;
 pub mod view;
 mod world;
 
-use std::fs::File;
-use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
@@ -97,57 +95,4 @@ fn list(names: &[String]) -> String {
     s
 }
 
-/// Writes `path` through `write`, atomically: into a temporary file beside it, renamed over
-/// `path` only when everything was written, so a failure leaves nothing half-written.
-pub fn write_atomically(path: &Path, write: impl FnOnce(&mut BufWriter<File>) -> Result<()>) -> Result<()> {
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let name = path.file_name().with_context(|| format!("{}: not a file name", path.display()))?;
-    let tmp = dir.join(format!(".{}.tmp-{}", name.to_string_lossy(), std::process::id()));
-    let result = (|| {
-        let f = File::create(&tmp).with_context(|| format!("cannot create {}", path.display()))?;
-        let mut out = BufWriter::with_capacity(1 << 20, f);
-        write(&mut out)?;
-        let f = out
-            .into_inner()
-            .map_err(|e| e.into_error())
-            .with_context(|| format!("cannot write {}", path.display()))?;
-        f.sync_all().with_context(|| format!("cannot write {}", path.display()))?;
-        std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
-}
-
-#[cfg(test)]
-mod tests {
-    use std::io::Write;
-
-    use super::*;
-
-    #[test]
-    fn an_atomic_write_that_fails_leaves_nothing() {
-        let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("out.bin");
-        let e = write_atomically(&path, |w| {
-            w.write_all(b"half")?;
-            bail!("stopped")
-        })
-        .unwrap_err();
-        assert_eq!(e.to_string(), "stopped");
-        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "nothing left behind");
-        write_atomically(&path, |w| Ok(w.write_all(b"whole")?)).unwrap();
-        assert_eq!(std::fs::read(&path).unwrap(), b"whole");
-        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
-    }
-
-    #[test]
-    fn an_unwritable_path_names_the_file() {
-        let e = write_atomically(Path::new("/nonexistent-dir/x.html"), |_| Ok(())).unwrap_err();
-        assert!(format!("{e:#}").contains("/nonexistent-dir/x.html"), "{e:#}");
-    }
-}
+pub use formation_runtime::output::write_atomically;

@@ -8,34 +8,32 @@
 //! bound passes). At the end it resamples the states on the scenario's output grid and writes
 //! the trajectory a lock-step run writes, and summary.json with the `comm` section.
 
+mod rows;
+mod take;
+
 use std::path::Path;
 use std::time::{Duration, Instant as Clock};
 
 use anyhow::Result;
-use formation_core::method::{MethodKind, RobotKinematics, Split, Uplink};
-use formation_core::metrics::MetricsAccumulator;
-use formation_core::motion::Motion;
-use formation_core::sim::{Outcome, Probe, SimCause, SimError};
-use formation_core::{Instant, Vec2};
+use formation_core::method::{MethodKind, Split};
+use formation_core::sim::{Outcome, SimCause, SimError};
+use formation_core::Vec2;
 use formation_scenario::comm::NS;
 use tracing::{error, info, warn};
 
+use self::rows::Rows;
 use super::{Coordinator, End};
-use crate::agent::realtime::accept_gap;
-use crate::fault::PeerFault;
-use crate::ids::Role;
 use crate::output::{
     CoordinatorReport, HandshakeEntry, LinkComm, RobotComm, RunFailure, RunForm, RuntimeSummary, Summary,
     TrajectoryWriter,
 };
-use crate::protocol::agent_to_coordinator::{Hello, LoopReport, Status};
+use crate::protocol::agent_to_coordinator::{Hello, LoopReport};
 use crate::protocol::control::Request;
 use crate::protocol::coordinator_to_agent::{Control, ForceFrame};
 use crate::realtime::clock::{now_ns, sleep_until, Schedule};
 use crate::realtime::control::{CoordinatorModel, Event, Plant, Start};
-use crate::realtime::network::Held;
-use crate::realtime::resample::{kinematics_of, Track};
-use crate::realtime::sampled::{output_grid, rest_bound, Dead, REST_SPEED};
+use crate::realtime::resample::Track;
+use crate::realtime::sampled::{rest_bound, Dead, REST_SPEED};
 use crate::realtime::stats::LoopStats;
 use crate::realtime::steer::{retarget, Mailbox, MAILBOX_EVERY};
 use crate::realtime::{coordinator_entries, summary_of, Books};
@@ -67,8 +65,21 @@ struct Gathered {
     end_t: f64,
 }
 
+impl Gathered {
+    /// The time up to which every live robot's track has arrived (a robot taken for dead holds
+    /// its last state), at most `until`.
+    fn settled(&self, until: f64) -> f64 {
+        (0..self.tracks.len())
+            .filter(|&r| self.dead.is_none_or(|d| d.robot != r))
+            .map(|r| self.tracks[r].last_time())
+            .fold(until, f64::min)
+    }
+}
+
 impl Coordinator<'_, '_> {
-    /// Runs a real-time run from the start to its outputs; returns the exit status.
+    /// Runs a real-time run from the start to its outputs; returns the exit status. The rows are
+    /// written while the run goes ([`rows`]), so an interrupted or failed run keeps those that
+    /// arrived.
     pub(super) fn run_realtime(
         &mut self,
         link: &mut dyn CoordinatorLink,
@@ -78,11 +89,10 @@ impl Coordinator<'_, '_> {
         hellos: &[Hello],
     ) -> Result<u8> {
         let sc = self.sc;
-        let p = &sc.problem;
-        let n = p.n();
-        let mut traj = TrajectoryWriter::steerable(out, &sc.names, p)?;
+        let n = sc.problem.n();
+        let traj = TrajectoryWriter::steerable(out, &sc.names, &sc.problem)?;
         // Everything the loop needs is built before the epoch is set.
-        let g = match self.prepare_realtime(method, kind) {
+        let mut g = match self.prepare_realtime(method, kind) {
             Ok(g) => g,
             Err(e) => {
                 error!("cannot start the run: {e}");
@@ -90,6 +100,7 @@ impl Coordinator<'_, '_> {
                 return Ok(EXIT_PEER);
             }
         };
+        let mut rows = Rows::new(sc, traj);
         let mut mailbox = Mailbox::create(out)?;
         let start = self.admit(link, hellos);
         let epoch = now_ns() + epoch_lead(n).as_nanos() as u64;
@@ -102,63 +113,94 @@ impl Coordinator<'_, '_> {
         }
         info!(epoch_ns = epoch, "real-time run started");
         let wall = Clock::now();
-        let gathered = self.realtime_loop(link, method, epoch, &mut mailbox, g);
-        let (g, end) = match gathered {
-            Ok(g) => (Some(g), None),
-            Err(e) => (None, Some(e)),
-        };
+        let ended = self.realtime_loop(link, method, epoch, &mut mailbox, &mut g, &mut rows);
         let wall = wall.elapsed();
         mailbox.remove();
-        let Some(g) = g else {
-            let end = end.unwrap_or(End::Terminated);
-            let reason = match &end {
-                End::Peer { message, .. } => message.clone(),
-                End::Numerical(e) => format!("numerical failure: {e}"),
-                _ => "terminated".into(),
-            };
-            let _ = self.send_control(link, &Control::Stop { ok: false, reason: reason.clone() });
-            let path = traj.finish()?;
-            let outcome = Outcome { metrics: self.acc.metrics().clone(), steps: 0, error: None };
-            let mut summary = Summary::new(sc, kind, RunForm::Realtime, &outcome, wall, &path);
-            let code = match end {
-                End::Terminated => {
-                    summary.terminate();
-                    EXIT_TERMINATED
+        match ended {
+            Ok(()) => {
+                rows.advance(g.settled(g.end_t), &mut g.tracks, &g.steers, &g.rconds)?;
+                let (mut outcome, steers, path) = rows.finish(&g.rconds)?;
+                if outcome.error.is_none() {
+                    outcome.error = g.failure.clone();
                 }
-                End::Numerical(e) => {
-                    summary.fail(RunFailure {
-                        step: Some(e.step),
-                        t: Some(e.t),
-                        robot: e.cause.robot().and_then(|r| sc.names.get(r).cloned()),
-                        cause: e.cause.to_string(),
-                        message: reason,
-                    });
-                    EXIT_NUMERICAL
-                }
-                End::Peer { robot, .. } => {
-                    summary.fail(RunFailure {
-                        step: None,
-                        t: None,
-                        robot: robot.and_then(|r| sc.names.get(r).cloned()),
-                        cause: reason.clone(),
-                        message: reason.clone(),
-                    });
-                    error!("run stopped: {reason}");
-                    EXIT_PEER
-                }
-                End::Completed => EXIT_OK,
-            };
-            summary.write(out)?;
-            self.linger(link, None);
-            return Ok(code);
-        };
-        // The trajectory on the output grid, as a lock-step run writes it.
-        let (mut outcome, steers_applied) = self.resampled(&g, &mut traj)?;
-        if outcome.error.is_none() {
-            outcome.error = g.failure.clone();
+                let summary = Summary::new(sc, kind, RunForm::Realtime, &outcome, wall, &path);
+                self.realtime_ended(link, g, outcome, steers, summary, out, hellos)
+            }
+            Err(end) => {
+                let reason = match &end {
+                    End::Peer { message, .. } => message.clone(),
+                    End::Numerical(e) => format!("numerical failure: {e}"),
+                    _ => "terminated".into(),
+                };
+                let _ = self.send_control(link, &Control::Stop { ok: false, reason: reason.clone() });
+                // What had arrived when the run stopped is kept.
+                let _ = self.take_records(link, &mut g.tracks);
+                rows.advance(g.settled(f64::INFINITY), &mut g.tracks, &g.steers, &g.rconds)?;
+                let (outcome, _, path) = rows.finish(&g.rconds)?;
+                let summary = Summary::new(sc, kind, RunForm::Realtime, &outcome, wall, &path);
+                self.realtime_stopped(link, end, reason, summary, out)
+            }
         }
-        let path = traj.finish()?;
-        let mut summary = Summary::new(sc, kind, RunForm::Realtime, &outcome, wall, &path);
+    }
+
+    /// The summary of a run that `end` stopped before its end.
+    fn realtime_stopped(
+        &mut self,
+        link: &mut dyn CoordinatorLink,
+        end: End,
+        reason: String,
+        mut summary: Summary,
+        out: &Path,
+    ) -> Result<u8> {
+        let names = &self.sc.names;
+        let code = match end {
+            End::Terminated => {
+                summary.terminate();
+                EXIT_TERMINATED
+            }
+            End::Numerical(e) => {
+                summary.fail(RunFailure {
+                    step: Some(e.step),
+                    t: Some(e.t),
+                    robot: e.cause.robot().and_then(|r| names.get(r).cloned()),
+                    cause: e.cause.to_string(),
+                    message: reason,
+                });
+                EXIT_NUMERICAL
+            }
+            End::Peer { robot, .. } => {
+                summary.fail(RunFailure {
+                    step: None,
+                    t: None,
+                    robot: robot.and_then(|r| names.get(r).cloned()),
+                    cause: reason.clone(),
+                    message: reason.clone(),
+                });
+                error!("run stopped: {reason}");
+                EXIT_PEER
+            }
+            End::Completed => EXIT_OK,
+        };
+        summary.write(out)?;
+        self.linger(link, None);
+        Ok(code)
+    }
+
+    /// The summary of a run that reached its end (or the end a failure or a death gave it):
+    /// the `comm` section from every loop's report, the failures, the runtime.
+    #[allow(clippy::too_many_arguments)]
+    fn realtime_ended(
+        &mut self,
+        link: &mut dyn CoordinatorLink,
+        g: Gathered,
+        outcome: Outcome,
+        steers_applied: Vec<Steered>,
+        mut summary: Summary,
+        out: &Path,
+        hellos: &[Hello],
+    ) -> Result<u8> {
+        let sc = self.sc;
+        let n = sc.problem.n();
         let comm = &sc.comm;
         let mut books = Books::new(n);
         let mut robots: Vec<RobotComm> = Vec::with_capacity(n);
@@ -307,8 +349,9 @@ impl Coordinator<'_, '_> {
         method: &mut dyn Split,
         epoch: u64,
         mailbox: &mut Mailbox,
-        mut g: Gathered,
-    ) -> Result<Gathered, End> {
+        g: &mut Gathered,
+        rows: &mut Rows,
+    ) -> Result<(), End> {
         let sc = self.sc;
         let n = sc.problem.n();
         let comm = &sc.comm;
@@ -345,6 +388,12 @@ impl Coordinator<'_, '_> {
             }
             if last_mail.elapsed() >= MAILBOX_EVERY {
                 last_mail = Clock::now();
+                // The rows that have become final (see `rows`).
+                rows.advance(g.settled(t), &mut g.tracks, &g.steers, &g.rconds).map_err(|e| End::Peer {
+                    robot: None,
+                    step: None,
+                    message: format!("cannot write the trajectory: {e:#}"),
+                })?;
                 for Request::Steer { target } in mailbox.take(&self.codec) {
                     let mut trial = p.clone();
                     match retarget(&mut trial, Vec2::new(target[0], target[1])) {
@@ -389,7 +438,6 @@ impl Coordinator<'_, '_> {
                 }
                 if let Some(rc) = method.last_rcond() {
                     g.rconds.push((t, rc));
-                    self.acc.add_rcond(rc);
                 }
             }
             if g.dead.is_none() {
@@ -431,7 +479,7 @@ impl Coordinator<'_, '_> {
         let deadline = Clock::now() + self.spec.timeout;
         let awaited =
             |g: &Gathered| (0..n).any(|r| g.loops[r].is_none() && g.dead.is_none_or(|d| d.robot != r));
-        while awaited(&g) && Clock::now() < deadline {
+        while awaited(g) && Clock::now() < deadline {
             if self.spec.termination.requested() {
                 return Err(End::Terminated);
             }
@@ -446,186 +494,6 @@ impl Coordinator<'_, '_> {
             let _ = link.wait(deadline.min(Clock::now() + Duration::from_millis(5)));
         }
         self.take_records(link, &mut g.tracks)?;
-        Ok(g)
-    }
-
-    /// Writes the resampled trajectory; returns the outcome and the steering changes applied.
-    fn resampled(&mut self, g: &Gathered, traj: &mut TrajectoryWriter) -> Result<(Outcome, Vec<Steered>)> {
-        let sc = self.sc;
-        let n = sc.problem.n();
-        let mut p = sc.problem.clone();
-        let mut probe = Probe::new(&p);
-        let mut acc = MetricsAccumulator::new(sc.sim.target_tolerance);
-        // rcond is only known from the coordinator's ticks.
-        for &(_, rc) in &g.rconds {
-            acc.add_rcond(rc);
-        }
-        let mut tracks = g.tracks.clone();
-        let last = (0..n)
-            .filter(|&r| g.dead.is_none_or(|d| d.robot != r))
-            .map(|r| tracks[r].last_time())
-            .fold(g.end_t, f64::min);
-        let mut kin = vec![RobotKinematics::default(); n];
-        let mut rows = 0usize;
-        let mut error = None;
-        let (mut rc_i, mut st_i) = (0usize, 0usize);
-        let mut rcond = None;
-        let mut applied = Vec::new();
-        for (t, _) in output_grid(sc) {
-            if t > last + 1e-12 {
-                break;
-            }
-            while st_i < g.steers.len() && g.steers[st_i].0 <= t {
-                let q = g.steers[st_i].1;
-                let _ = retarget(&mut p, Vec2::new(q[0], q[1]));
-                traj.set_target(Motion::Fixed(Vec2::new(q[0], q[1])));
-                applied.push(g.steers[st_i]);
-                st_i += 1;
-            }
-            while rc_i < g.rconds.len() && g.rconds[rc_i].0 <= t {
-                rcond = Some(g.rconds[rc_i].1);
-                rc_i += 1;
-            }
-            for (k, tr) in kin.iter_mut().zip(tracks.iter_mut()) {
-                *k = tr.at(t);
-            }
-            let rc = if rows == 0 { None } else { rcond };
-            match probe.measure(&p, Instant::at(t), &kin, rc) {
-                Ok(s) => {
-                    acc.add(&s);
-                    traj.write_row(t, &kin, s.formation_error, s.rcond)?;
-                }
-                Err(cause) => {
-                    error = Some(SimError { step: rows.max(1), t, cause });
-                    break;
-                }
-            }
-            rows += 1;
-        }
-        Ok((Outcome { metrics: acc.metrics().clone(), steps: rows.saturating_sub(1), error }, applied))
-    }
-
-    /// Every record that has arrived, into the robots' tracks.
-    fn take_records(&mut self, link: &mut dyn CoordinatorLink, tracks: &mut [Track]) -> Result<(), End> {
-        let n = self.n();
-        loop {
-            match link.recv_record(&mut self.inbox) {
-                Ok(true) => {}
-                Ok(false) => return Ok(()),
-                Err(e) => return Err(self.transport_end(e.to_string())),
-            }
-            let (h, m) = match self.codec.open_record(&self.inbox) {
-                Ok(v) => v,
-                Err(e) => {
-                    crate::protocol::note_ignored(&mut self.ignored, "rec", &self.inbox, &e);
-                    continue;
-                }
-            };
-            let r = h.sender as usize;
-            if r >= n || self.members[r].instance != Some(h.instance) {
-                continue;
-            }
-            let bad = |what: String| End::Peer {
-                robot: Some(r),
-                step: None,
-                message: PeerFault::Protocol { role: Role::Agent(r as u32), what }.describe(&self.sc.names),
-            };
-            let gap = accept_gap(&mut self.seq_rec[r], h.instance, h.seq)
-                .map_err(|want| bad(format!("record {} where {want} was next (replayed)", h.seq)))?;
-            self.records_lost[r] += gap;
-            tracks[r].push(m.t, kinematics_of(&m.state[..(m.len as usize).min(m.state.len())]));
-        }
-    }
-
-    /// Every uplink that has arrived (Methods I and III), into the model's slots.
-    fn take_uplinks(&mut self, link: &mut dyn CoordinatorLink) -> Result<(), End> {
-        let n = self.n();
-        let Some(model) = self.model.as_mut() else { return Ok(()) };
-        for j in 0..n {
-            loop {
-                match link.recv_up(j as u32, &mut self.inbox) {
-                    Ok(true) => {}
-                    Ok(false) => break,
-                    Err(e) => {
-                        return Err(End::Peer {
-                            robot: None,
-                            step: None,
-                            message: format!("the coordinator's transport failed: {e}"),
-                        })
-                    }
-                }
-                let (h, m) = match self.codec.open_up(&self.inbox) {
-                    Ok(v) => v,
-                    Err(e) => {
-                        crate::protocol::note_ignored(&mut self.ignored, "up", &self.inbox, &e);
-                        continue;
-                    }
-                };
-                if h.sender as usize != j || self.members[j].instance != Some(h.instance) {
-                    continue;
-                }
-                let names = &self.sc.names;
-                let gap = accept_gap(&mut self.seq_up[j], h.instance, h.seq).map_err(|want| End::Peer {
-                    robot: Some(j),
-                    step: None,
-                    message: PeerFault::Protocol {
-                        role: Role::Agent(j as u32),
-                        what: format!("uplink {} where {want} was next (replayed)", h.seq),
-                    }
-                    .describe(names),
-                })?;
-                let slot = &mut model.slots[j];
-                slot.overwritten(gap);
-                slot.receive(Held { t: m.t, msg: Uplink { q: m.q, a: m.a, b: m.b } });
-            }
-        }
         Ok(())
-    }
-
-    /// Status frames: the agents' final reports and failures; late hellos are refused.
-    fn take_status(
-        &mut self,
-        link: &mut dyn CoordinatorLink,
-        loops: &mut [Option<LoopReport>],
-    ) -> Result<(), End> {
-        let n = self.n();
-        loop {
-            match link.recv_status(&mut self.inbox) {
-                Ok(true) => {}
-                Ok(false) => return Ok(()),
-                Err(e) => return Err(self.transport_end(e.to_string())),
-            }
-            let (h, st) = match self.codec.open_status(&self.inbox) {
-                Ok(v) => v,
-                Err(e) => {
-                    crate::protocol::note_ignored(&mut self.ignored, "status", &self.inbox, &e);
-                    continue;
-                }
-            };
-            let r = h.sender as usize;
-            if r >= n || self.members[r].instance != Some(h.instance) {
-                if let Status::Hello(hello) = &st {
-                    let reason = "the run has started".to_string();
-                    let c = Control::Refused { robot: hello.robot, instance: hello.instance, reason };
-                    self.send_control(link, &c)?;
-                }
-                continue;
-            }
-            let _ = accept_gap(&mut self.seq_status[r], h.instance, h.seq);
-            match st {
-                Status::Measured(rep) => loops[r] = Some(rep),
-                Status::Done(rep) => self.reports[r] = Some(rep),
-                Status::Failed { step, t, cause, .. } => {
-                    let name = &self.sc.names[r];
-                    self.failures.push((
-                        r,
-                        step,
-                        format!("robot {r} ({name}) failed at its instant {step}, t = {t:.6} s: {cause}"),
-                    ));
-                }
-                Status::Peer { step, fault, .. } => self.faults.push((r, step, fault)),
-                Status::Hello(_) | Status::Request(_) => {}
-            }
-        }
     }
 }
