@@ -64,23 +64,17 @@ fn a_stalled_client_loses_its_own_messages_and_nothing_else() {
     assert_eq!(s.dropped, stalled_stats.dropped);
     assert_eq!(s.clients, 2, "the stalled client is still connected");
 
-    // It reads again: everything written to it arrives in order, then the next message.
+    // It reads again: what was written to it and what was still queued arrive in order (the
+    // dropped ones are the newest), and then, its queue empty, the next message.
     let mut last = None;
-    for _ in 0..stalled_stats.sent {
+    for _ in 0..stalled_stats.sent + stalled_stats.queued as u64 {
         let (sub, t, _) = next_data(&mut stalled);
         assert_eq!(sub, 1);
         assert!(last.is_none_or(|l| t > l), "in order");
         last = Some(t);
     }
-    server.publish(ch, N, b"after");
-    loop {
-        let (_, t, bytes) = next_data(&mut stalled);
-        if t == N {
-            assert_eq!(bytes, b"after");
-            break;
-        }
-        assert!(t < N, "a queued message, older than the new one");
-    }
+    assert_eq!(server.publish(ch, N, b"after"), 2, "both queues have room again");
+    assert_eq!(next_data(&mut stalled), (1, N, b"after".to_vec()));
     server.shutdown().unwrap();
 }
 

@@ -152,16 +152,25 @@ impl Pb {
     }
 }
 
-/// Log time of message `i`: 1 ms apart, from 17 ns.
+/// Log time of message `i` in ns: `T0 + DT * i`.
+pub const T0: u64 = 17;
+/// See [`T0`]: 1 ms apart.
+pub const DT: u64 = 1_000_000;
+/// Pose `k` of message `i`: x = X.0 i + X.1 k, y = Y.0 i + Y.1 k, z = 0, yaw = YAW.0 i + YAW.1 k.
+pub const X: (f64, f64) = (0.5, 1.0);
+/// See [`X`].
+pub const Y: (f64, f64) = (0.001, -0.25);
+/// See [`X`].
+pub const YAW: (f64, f64) = (0.01, 0.5);
+
 pub fn log_time(i: u64) -> u64 {
-    1_000_000 * i + 17
+    T0 + DT * i
 }
 
-/// Pose `k` of message `i`: position (0.5 i + k, 0.001 i − 0.25 k, 0), yaw 0.01 i + 0.5 k. The
-/// Python client computes the same formula.
+/// Position and yaw of pose `k` of message `i` (the formula of [`X`]).
 pub fn pose(i: u64, k: u64) -> ([f64; 3], f64) {
     let (i, k) = (i as f64, k as f64);
-    ([0.5 * i + k, 0.001 * i - 0.25 * k, 0.0], 0.01 * i + 0.5 * k)
+    ([X.0 * i + X.1 * k, Y.0 * i + Y.1 * k, 0.0], YAW.0 * i + YAW.1 * k)
 }
 
 /// `foxglove.PosesInFrame` of message `i` with `robots` poses in frame `world`, stamped with
