@@ -21,7 +21,7 @@ use tungstenite::protocol::frame::coding::CloseCode;
 use tungstenite::protocol::{CloseFrame, WebSocketConfig};
 use tungstenite::{Error as WsError, Message, WebSocket};
 
-use crate::protocol::{self, Level, Request as Op, SUBPROTOCOL};
+use crate::protocol::{self, Level, Request as Op, SUBPROTOCOLS};
 use crate::registry::{Out, Peer, Shared};
 
 /// Largest message or frame a client may send (subscribe lists are far smaller): 1 MiB.
@@ -99,23 +99,29 @@ fn handshake(stream: TcpStream, addr: SocketAddr, shared: &Shared) -> Option<Web
     }
 }
 
-/// Accepts only clients that offer `foxglove.websocket.v1`, and selects it.
+/// Accepts only clients that offer one of [`SUBPROTOCOLS`], and selects the first of those.
 fn select_subprotocol(req: &Request, mut resp: Response) -> Result<Response, ErrorResponse> {
-    let offered = req
+    let offered: Vec<&str> = req
         .headers()
         .get_all("sec-websocket-protocol")
         .iter()
         .filter_map(|v| v.to_str().ok())
         .flat_map(|v| v.split(','))
-        .any(|p| p.trim() == SUBPROTOCOL);
-    if offered {
-        resp.headers_mut().insert("sec-websocket-protocol", HeaderValue::from_static(SUBPROTOCOL));
-        Ok(resp)
-    } else {
-        let mut err =
-            ErrorResponse::new(Some(format!("this server speaks only the {SUBPROTOCOL} subprotocol\n")));
-        *err.status_mut() = StatusCode::BAD_REQUEST;
-        Err(err)
+        .map(str::trim)
+        .collect();
+    match SUBPROTOCOLS.into_iter().find(|p| offered.contains(p)) {
+        Some(p) => {
+            resp.headers_mut().insert("sec-websocket-protocol", HeaderValue::from_static(p));
+            Ok(resp)
+        }
+        None => {
+            let mut err = ErrorResponse::new(Some(format!(
+                "this server speaks the {} subprotocol ({} accepted too)\n",
+                SUBPROTOCOLS[0], SUBPROTOCOLS[1]
+            )));
+            *err.status_mut() = StatusCode::BAD_REQUEST;
+            Err(err)
+        }
     }
 }
 

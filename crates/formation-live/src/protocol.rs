@@ -16,6 +16,11 @@ use crate::options::{ChannelSpec, LiveError};
 /// The WebSocket subprotocol, selected in the handshake.
 pub const SUBPROTOCOL: &str = "foxglove.websocket.v1";
 
+/// The subprotocols accepted, in order of preference: `foxglove.websocket.v1`, and
+/// `foxglove.sdk.v1`, the same protocol under the name the `foxglove` SDK's servers (and so
+/// foxglove_bridge 3) answer to and only accept; viewers offer one or both.
+pub const SUBPROTOCOLS: [&str; 2] = [SUBPROTOCOL, "foxglove.sdk.v1"];
+
 /// Opcode of a binary message data frame.
 pub const OP_MESSAGE_DATA: u8 = 0x01;
 /// Opcode of a binary time frame.

@@ -4,7 +4,9 @@
 //! The publisher's path (`publish`) takes no lock when a channel has no subscriber, and
 //! otherwise one uncontended mutex per channel and one per subscribed client, to push onto a
 //! bounded queue: it never waits on a socket and never wakes a thread (each client's thread
-//! takes its queue every `interval`).
+//! takes its queue every `interval`). Waking a client's thread when its queue was half full was
+//! tried: with 3 clients on two busy cores it raised the 99th percentile of `publish` from about
+//! 1 µs to 6–38 µs (the woken threads take the publisher's core), for no fewer drops.
 
 use std::collections::VecDeque;
 use std::net::SocketAddr;

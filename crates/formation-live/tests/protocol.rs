@@ -133,3 +133,29 @@ fn unsubscribe_stops_the_data_and_subscriptions_are_per_client() {
     assert!(status["message"].as_str().unwrap().contains("unknown subscription ids [7]"));
     server.shutdown().unwrap();
 }
+
+/// `foxglove.websocket.v1` is preferred; `foxglove.sdk.v1` (the same protocol, the only name
+/// the `foxglove` SDK's servers accept, and what newer viewers offer) is served too; anything
+/// else is refused with 400.
+#[test]
+fn the_subprotocol_is_negotiated() {
+    let server = LiveServer::start(local()).unwrap();
+    let addr = server.local_addr();
+    for (offer, selected) in [
+        ("foxglove.websocket.v1", "foxglove.websocket.v1"),
+        ("foxglove.sdk.v1", "foxglove.sdk.v1"),
+        ("foxglove.sdk.v1, foxglove.websocket.v1", "foxglove.websocket.v1"),
+        ("foxglove.sdk.v1.1,foxglove.sdk.v1", "foxglove.sdk.v1"),
+    ] {
+        let (mut ws, got) = connect_offering(addr, offer).unwrap();
+        assert_eq!(got, selected, "offered {offer}");
+        assert_eq!(next_json(&mut ws)["op"], "serverInfo");
+    }
+    for offer in ["foxglove.sdk.v1.1", "foxglove.websocket.v2", "x"] {
+        match connect_offering(addr, offer) {
+            Err(tungstenite::Error::Http(r)) => assert_eq!(r.status(), 400, "offered {offer}"),
+            other => panic!("offered {offer}: expected 400, got {:?}", other.map(|(_, p)| p)),
+        }
+    }
+    server.shutdown().unwrap();
+}

@@ -29,16 +29,23 @@ pub fn connect(addr: SocketAddr) -> Client {
 }
 
 pub fn try_connect(addr: SocketAddr) -> Result<Client, tungstenite::Error> {
+    let (ws, selected) = connect_offering(addr, "foxglove.websocket.v1")?;
+    assert_eq!(selected, "foxglove.websocket.v1", "subprotocol selected");
+    Ok(ws)
+}
+
+/// Connects offering the subprotocols `offer` (a header value); returns the one selected.
+pub fn connect_offering(addr: SocketAddr, offer: &str) -> Result<(Client, String), tungstenite::Error> {
     let mut req = format!("ws://{addr}/").into_client_request()?;
-    req.headers_mut().insert("sec-websocket-protocol", "foxglove.websocket.v1".parse().unwrap());
+    req.headers_mut().insert("sec-websocket-protocol", offer.parse().unwrap());
     let stream = TcpStream::connect(addr)?;
     stream.set_read_timeout(Some(PATIENCE))?;
     let (ws, resp) = tungstenite::client(req, stream).map_err(|e| match e {
         tungstenite::HandshakeError::Failure(e) => e,
         tungstenite::HandshakeError::Interrupted(_) => panic!("blocking handshake interrupted"),
     })?;
-    assert_eq!(resp.headers()["sec-websocket-protocol"], "foxglove.websocket.v1", "subprotocol selected");
-    Ok(ws)
+    let selected = resp.headers().get("sec-websocket-protocol").map(|v| v.to_str().unwrap().to_string());
+    Ok((ws, selected.unwrap_or_default()))
 }
 
 /// The next message that is not a ping or pong; panics after [`PATIENCE`].
