@@ -2,8 +2,8 @@
 //! sent and write what was queued for it, on a non-blocking socket.
 //!
 //! When the socket takes no more (the client does not read), the thread stops taking from the
-//! queue and stops reading the client: the queue fills, and the publisher drops that client's
-//! messages (counted) without ever waiting. A client is disconnected only for what it sent
+//! queue and stops reading the client: the queue fills, and from then on each message published
+//! pushes that client's oldest queued one out (counted), the publisher never waiting. A client is disconnected only for what it sent
 //! (a frame over [`MAX_CLIENT_MESSAGE`], a protocol violation), when its control messages back
 //! up past [`crate::registry::MAX_CONTROL`], or at shutdown.
 

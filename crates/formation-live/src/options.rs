@@ -17,7 +17,8 @@ pub struct LiveOptions {
     /// `503 Service Unavailable` and closed. Default 32.
     pub max_clients: usize,
     /// Most data messages (message data and time) queued for one client; a message published
-    /// while its queue is full is dropped for that client and counted. Default 1024.
+    /// while its queue is full takes the place of the oldest one, which is dropped for that
+    /// client and counted. Default 1024.
     pub queue_len: usize,
     /// The server's name in `serverInfo`. Default `"formation"`.
     pub name: String,
@@ -104,7 +105,7 @@ pub struct LiveStats {
     pub published: u64,
     /// Data messages written to clients, summed over clients.
     pub sent: u64,
-    /// Data messages dropped because a client's queue was full, summed over clients.
+    /// Data messages dropped (pushed out of a full queue by a newer one), summed over clients.
     pub dropped: u64,
     /// The clients connected now, in the order they connected.
     pub per_client: Vec<ClientStats>,
@@ -121,7 +122,7 @@ pub struct ClientStats {
     pub queued: usize,
     /// Data messages written to it.
     pub sent: u64,
-    /// Data messages dropped for it (its queue was full).
+    /// Data messages dropped for it (pushed out of its full queue by newer ones).
     pub dropped: u64,
 }
 

@@ -67,18 +67,27 @@ pub(crate) struct Peer {
 }
 
 impl Peer {
-    /// Queues a data message; false (and counted) if the queue is full.
-    fn push_data(&self, out: Out, shared: &Shared) -> bool {
+    /// Queues a data message. With the queue full, the oldest data message queued gives way
+    /// (counted as dropped), so that a client that reads again gets the newest ones.
+    fn push_data(&self, out: Out, shared: &Shared) {
         let mut q = lock(&self.queue);
-        if q.data >= self.queue_len {
-            drop(q);
+        // Control messages stay; the oldest data message is at the front but for them.
+        let old = if q.data >= self.queue_len {
+            q.items.iter().position(|o| !matches!(o, Out::Text(_))).and_then(|i| q.items.remove(i))
+        } else {
+            None
+        };
+        if old.is_none() {
+            q.data += 1;
+        }
+        q.items.push_back(out);
+        drop(q);
+        if let Some(old) = old {
+            // Its payload is freed here, out of the lock.
+            drop(old);
             self.dropped.fetch_add(1, Relaxed);
             shared.dropped.fetch_add(1, Relaxed);
-            return false;
         }
-        q.data += 1;
-        q.items.push_back(out);
-        true
     }
 
     /// Queues a JSON message and wakes the client's thread; marks the client closing if too
@@ -248,7 +257,7 @@ impl Shared {
         peer.subscriptions.fetch_sub(before - subs.len(), Relaxed);
     }
 
-    /// Queues one message for every subscriber of channel `ch`; how many took it.
+    /// Queues one message for every subscriber of channel `ch`; how many there are.
     pub fn publish(&self, ch: u32, log_time: u64, payload: &[u8]) -> usize {
         self.published.fetch_add(1, Relaxed);
         let channels = read(&self.channels);
@@ -260,12 +269,10 @@ impl Shared {
         }
         let subs = lock(&channel.subs);
         let payload: Arc<[u8]> = payload.into();
-        let mut queued = 0;
         for s in subs.iter() {
-            let out = Out::Data { ch, sub: s.id, log_time, payload: payload.clone() };
-            queued += usize::from(s.peer.push_data(out, self));
+            s.peer.push_data(Out::Data { ch, sub: s.id, log_time, payload: payload.clone() }, self);
         }
-        queued
+        subs.len()
     }
 
     /// Queues a time frame for every client.

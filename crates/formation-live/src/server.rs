@@ -75,9 +75,10 @@ impl LiveServer {
     }
 
     /// Queues one message of channel `id` with log time `log_time_ns` (nanoseconds, the clock of
-    /// `broadcast_time`) for every client subscribed to it; returns how many took it (a client
-    /// whose queue is full drops it, counted in [`LiveStats::dropped`]). Never blocks on a
-    /// client; without subscribers it costs an atomic load.
+    /// `broadcast_time`) for every client subscribed to it, and returns how many are. A client
+    /// whose queue is full loses its oldest queued message instead (counted in
+    /// [`LiveStats::dropped`]). Never blocks on a client; without subscribers it costs an atomic
+    /// load.
     pub fn publish(&self, id: ChannelId, log_time_ns: u64, payload: &[u8]) -> usize {
         self.shared.publish(id.0, log_time_ns, payload)
     }

@@ -23,8 +23,9 @@ fn local() -> LiveOptions {
 }
 
 /// A client that subscribes and then never reads fills its socket and its queue; from then on
-/// its messages are dropped and counted, while the publisher goes on and a reading client gets
-/// every message. Once the stalled client reads again, it gets what is published.
+/// its oldest queued messages are dropped and counted, while the publisher goes on and a
+/// reading client gets every message. Once the stalled client reads again, it gets the newest
+/// messages and what is published next.
 #[test]
 fn a_stalled_client_loses_its_own_messages_and_nothing_else() {
     const N: u64 = 600;
@@ -43,8 +44,7 @@ fn a_stalled_client_loses_its_own_messages_and_nothing_else() {
     // 64 KiB messages: 600 of them (39 MB) are more than loopback socket buffers hold.
     let payload: Vec<u8> = (0..65_536u32).map(|i| (i % 251) as u8).collect();
     for i in 0..N {
-        let queued = server.publish(ch, i, &payload);
-        assert!(queued >= 1, "the reading client always has room");
+        assert_eq!(server.publish(ch, i, &payload), 2, "queued for both subscribers");
         let (sub, t, bytes) = next_data(&mut healthy);
         assert_eq!((sub, t), (2, i), "the reading client gets every message, in order");
         assert_eq!(bytes.len(), payload.len());
@@ -64,8 +64,8 @@ fn a_stalled_client_loses_its_own_messages_and_nothing_else() {
     assert_eq!(s.dropped, stalled_stats.dropped);
     assert_eq!(s.clients, 2, "the stalled client is still connected");
 
-    // It reads again: what was written to it and what was still queued arrive in order (the
-    // dropped ones are the newest), and then, its queue empty, the next message.
+    // It reads again: what was written to it, then what was still queued, which is the newest
+    // (a full queue drops its oldest), in order; then the next message.
     let mut last = None;
     for _ in 0..stalled_stats.sent + stalled_stats.queued as u64 {
         let (sub, t, _) = next_data(&mut stalled);
@@ -73,7 +73,8 @@ fn a_stalled_client_loses_its_own_messages_and_nothing_else() {
         assert!(last.is_none_or(|l| t > l), "in order");
         last = Some(t);
     }
-    assert_eq!(server.publish(ch, N, b"after"), 2, "both queues have room again");
+    assert_eq!(last, Some(N - 1), "the newest messages were kept");
+    assert_eq!(server.publish(ch, N, b"after"), 2);
     assert_eq!(next_data(&mut stalled), (1, N, b"after".to_vec()));
     server.shutdown().unwrap();
 }
