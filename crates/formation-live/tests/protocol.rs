@@ -159,3 +159,23 @@ fn the_subprotocol_is_negotiated() {
     }
     server.shutdown().unwrap();
 }
+
+/// Without the `time` option the server declares no capability and sends no time frames.
+#[test]
+fn without_time_nothing_of_time_is_sent() {
+    let server = LiveServer::start(LiveOptions { time: false, ..local() }).unwrap();
+    let ch = server.advertise(poses_channel()).unwrap();
+    let mut ws = connect(server.local_addr());
+    let info = next_json(&mut ws);
+    assert_eq!(info["capabilities"], json!([]));
+    assert_eq!(next_json(&mut ws)["op"], "advertise");
+    subscribe(&mut ws, 2, ch.get());
+    until(&server, "the subscription", |s| s.per_client.first().is_some_and(|c| c.subscriptions == 1));
+    server.broadcast_time(5);
+    server.publish(ch, 6, b"data");
+    match next(&mut ws) {
+        Message::Binary(b) => assert_eq!(b[0], 0x01, "message data, no time frame before it"),
+        m => panic!("expected message data, got {m:?}"),
+    }
+    server.shutdown().unwrap();
+}

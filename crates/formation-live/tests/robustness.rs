@@ -129,9 +129,17 @@ fn a_huge_frame_closes_that_connection_only() {
     subscribe(&mut other, 1, ch.get());
     let mut big = connect(server.local_addr());
     hello(&mut big);
-    big.send(Message::text("x".repeat(2 << 20))).unwrap();
-    // The server says why (status, close code 1009) and closes; the frame's unread rest may
-    // turn the close into a reset, so what must hold is that the connection ends.
+    // The server reads the frame's header, says why (status, close code 1009) and closes; the
+    // frame's unread rest may turn the close into a reset, even before the client has written
+    // it all, so what must hold is that the connection ends.
+    match big.send(Message::text("x".repeat(2 << 20))) {
+        Ok(()) => {}
+        Err(tungstenite::Error::Io(e)) => assert!(
+            matches!(e.kind(), std::io::ErrorKind::ConnectionReset | std::io::ErrorKind::BrokenPipe),
+            "{e}"
+        ),
+        Err(e) => panic!("sending the frame: {e}"),
+    }
     loop {
         match big.read() {
             Ok(Message::Close(Some(f))) => assert_eq!(u16::from(f.code), 1009),
@@ -251,6 +259,37 @@ fn a_hundred_clients_at_once_are_bounded() {
     until(&server, "the new subscription", |s| s.per_client.first().is_some_and(|c| c.subscriptions == 1));
     assert_eq!(server.publish(ch, 9, b"served"), 1);
     assert_eq!(next_data(&mut again), (1, 9, b"served".to_vec()));
+    server.shutdown().unwrap();
+}
+
+/// A connection that never completes its handshake holds its slot only for
+/// `handshake_timeout`: meanwhile the next client is refused, afterwards served.
+#[test]
+fn a_silent_connection_gives_its_slot_back_after_the_handshake_timeout() {
+    let opts = LiveOptions { max_clients: 1, handshake_timeout: Duration::from_secs(1), ..local() };
+    let server = LiveServer::start(opts).unwrap();
+    let addr = server.local_addr();
+    let mut silent = TcpStream::connect(addr).unwrap();
+    until(&server, "the silent connection accepted", |s| s.accepted == 1);
+    match try_connect(addr) {
+        Err(tungstenite::Error::Http(r)) => assert_eq!(r.status(), 503),
+        other => panic!("expected 503 while the slot is held, got {:?}", other.map(|_| ())),
+    }
+    silent.set_read_timeout(Some(PATIENCE)).unwrap();
+    let mut buf = [0u8; 16];
+    assert_eq!(silent.read(&mut buf).unwrap_or(0), 0, "the server closes the silent connection");
+    let start = std::time::Instant::now();
+    let mut ws = loop {
+        // The slot is released as the client thread ends, just after the close.
+        match try_connect(addr) {
+            Ok(ws) => break ws,
+            Err(tungstenite::Error::Http(r)) if r.status() == 503 && start.elapsed() < PATIENCE => {
+                std::thread::sleep(Duration::from_millis(5))
+            }
+            Err(e) => panic!("not served after the timeout: {e}"),
+        }
+    };
+    assert!(hello(&mut ws).is_empty());
     server.shutdown().unwrap();
 }
 
