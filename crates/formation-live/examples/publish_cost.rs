@@ -3,10 +3,12 @@
 //!
 //! - burst: 200 000 messages back to back (the publisher outruns the clients' threads, so
 //!   queues fill and messages are dropped: the cost of the full-queue path);
-//! - paced: batches of 60 messages every millisecond (60 000 messages/s, three channels of a
-//!   10-agent run at 20 000 rows/s), the time inside `publish` only.
+//! - paced: batches of 60 messages every millisecond (60 000 messages/s, four times what a
+//!   10-agent run makes on three channels at a row every 160-240 µs), the time inside `publish`
+//!   only.
 //!
-//! Messages are 700 bytes (a 10-robot `foxglove.PosesInFrame`). Run:
+//! Messages are 700 bytes (a 10-robot `foxglove.PosesInFrame`). Also printed: the CPU time the
+//! server's own threads (acceptor, one per client) took while paced, per second. Run:
 //! `cargo run --release -p formation-live --example publish_cost`.
 
 use std::net::{SocketAddr, TcpStream};
@@ -55,6 +57,23 @@ fn wait_subscribed(server: &LiveServer, n: usize) {
     }
 }
 
+/// CPU time (user + system, in clock ticks, 100 a second on Linux) of this process's threads
+/// whose name starts with `live-`: the server's own threads. 0 where /proc is missing.
+fn server_ticks() -> u64 {
+    let Ok(tasks) = std::fs::read_dir("/proc/self/task") else { return 0 };
+    tasks
+        .flatten()
+        .filter(|t| std::fs::read_to_string(t.path().join("comm")).is_ok_and(|c| c.starts_with("live-")))
+        .filter_map(|t| std::fs::read_to_string(t.path().join("stat")).ok())
+        .map(|stat| {
+            // Fields after the command's closing parenthesis: utime and stime are the 12th and 13th.
+            let rest = stat.rsplit_once(')').map_or("", |(_, r)| r);
+            let f: Vec<u64> = rest.split_whitespace().filter_map(|x| x.parse().ok()).collect();
+            f.get(10).copied().unwrap_or(0) + f.get(11).copied().unwrap_or(0)
+        })
+        .sum()
+}
+
 fn burst(server: &LiveServer, ch: ChannelId, payload: &[u8]) -> f64 {
     let t = Instant::now();
     for i in 0..BURST {
@@ -100,7 +119,9 @@ fn case(name: &str, readers: usize, stalled: usize) {
     {
         std::thread::sleep(Duration::from_millis(5));
     }
+    let (ticks, t) = (server_ticks(), Instant::now());
     let (p50, p99, max) = paced(&server, ch, &payload);
+    let cpu = (server_ticks() - ticks) as f64 * 10.0 / t.elapsed().as_secs_f64();
     let s = server.stats();
     let paced_drops: Vec<u64> = s
         .per_client
@@ -110,7 +131,7 @@ fn case(name: &str, readers: usize, stalled: usize) {
         })
         .collect();
     println!(
-        "{name:<22} burst {b:5.0} ns/msg (dropped {:>6}) | paced median {p50:4.0} p99 {p99:5.0} max {max:6.0} ns/msg (dropped per client {paced_drops:?})",
+        "{name:<22} burst {b:5.0} ns/msg (dropped {:>6}) | paced median {p50:4.0} p99 {p99:5.0} max {max:6.0} ns/msg (dropped per client {paced_drops:?}); server threads {cpu:.0} ms CPU/s",
         after_burst.dropped,
     );
     stop.store(true, Ordering::Relaxed);

@@ -65,8 +65,9 @@
 //! The cost of `publish`, ns per 700-byte message in the publisher's thread, from
 //! `examples/publish_cost.rs` (and a copy of it against the SDK, not kept; three runs of
 //! each, alternated; the range of the three). *Paced*: 60 messages every millisecond (60 000 a
-//! second: three channels of a 10-agent run at 20 000 rows a second), median and 99th
-//! percentile over 3000 batches. *Burst*: 200 000 back to back.
+//! second, four times what a 10-agent run makes on three channels at a row every 160–240 µs,
+//! docs/runtime-scaling.md, strip10), median and 99th percentile over 3000 batches. *Burst*:
+//! 200 000 back to back.
 //!
 //! | subscribed clients | `foxglove` paced median / p99 | this crate paced median / p99 | `foxglove` burst | this crate burst |
 //! |---|---|---|---|---|
@@ -78,10 +79,12 @@
 //!
 //! Paced, the reading clients of this crate lost no message (the stalled one all but a socket
 //! and a queue's worth); in a burst the publisher outruns every client's 10 ms round and the
-//! queues drop. At 3 messages a row and a 10-agent row every 160–240 µs (docs/runtime-scaling.md,
-//! strip10), 3 viewers cost the publisher about 1 µs a row, under 1 %; the SDK's 1–2 µs a
-//! message with tails of 10–60 µs (a task woken per message per client, on the run's two
-//! cores) would be 2–3 % with spikes. Dropping the oldest queued message rather than the newest
+//! queues drop. At 3 messages a row, 3 viewers cost the publisher about 1 µs of a 10-agent
+//! row's 160–240 µs, under 1 %; the SDK's 1–2 µs a message with tails of 10–60 µs (a task
+//! woken per message per client, on the run's two cores) would be 2–3 % with spikes. The
+//! server's own threads took 23–25 ms of CPU a second with 1 reading client and 50–52 ms with
+//! 3 (3 ms with none) at the paced 60 000 messages a second, so about a quarter of that at a
+//! 10-agent run's rate: a few per cent of one of the two cores the team runs on. Dropping the oldest queued message rather than the newest
 //! costs the stalled case about 100 ns (73–108 before), for a viewer that resumes on fresh
 //! data. Waking a client's thread when its queue is half full was tried and left out: with 3
 //! clients it raised the 99th percentile from about 1 µs to 6–38 µs, for no fewer drops.
