@@ -2,6 +2,8 @@
 
 pub mod comm;
 pub mod names;
+pub mod payload;
+pub mod polygon;
 mod rigidity;
 pub mod schema;
 mod validate;
@@ -104,6 +106,8 @@ pub struct Scenario {
     pub edges_from_shape: bool,
     /// `[control]` and `[network]`: the sampled and real-time clocks' timing and network model.
     pub comm: comm::Comm,
+    /// `[payload]`, resolved (None without one).
+    pub payload: Option<payload::Payload>,
 }
 
 /// FNV-1a, 64 bit.

@@ -37,6 +37,9 @@ pub struct ScenarioFile {
     /// The network model of the sampled and real-time clocks (absent: a perfect network).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub network: Option<NetworkCfg>,
+    /// A rigid payload the robots carry (absent: none; read by the physics plant).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub payload: Option<PayloadCfg>,
 }
 
 /// `[scenario]`
@@ -553,4 +556,68 @@ pub struct LinkCfg {
     pub burst: Option<f64>,
     /// Windows `[start, end]` (s, sender's time) in which every message is lost.
     pub outages: Option<Vec<[f64; 2]>>,
+}
+
+/// `[payload]`: a rigid plate the robots hold, each by one `[[payload.attach]]`.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PayloadCfg {
+    /// Convex polygon `[x, y]` in the payload's frame (default: the convex hull of the robots'
+    /// start positions, in a frame at their centroid).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub outline: Option<Vec<[f64; 2]>>,
+    /// Where the payload's frame is at t = 0, m (default: the centroid of the robots' start
+    /// positions).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub position: Option<[f64; 2]>,
+    /// The payload frame's angle at t = 0, rad (default 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub heading: Option<f64>,
+    /// Mass, kg (> 0).
+    pub mass: f64,
+    /// Moment of inertia about the centre of mass, kg m² (exclusive with `density`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub inertia: Option<f64>,
+    /// Areal density of a uniform plate, kg/m², from which the inertia is derived (exclusive
+    /// with `inertia`). Neither: a uniform plate of `mass`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub density: Option<f64>,
+    /// One grip per robot.
+    #[serde(default)]
+    pub attach: Vec<AttachCfg>,
+    /// The physics solver's settings.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub solver: Option<PayloadSolverCfg>,
+}
+
+/// `[[payload.attach]]`: how one robot holds the payload.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct AttachCfg {
+    /// The robot, by name.
+    pub robot: String,
+    /// Grip point in the payload's frame (default: where the robot stands at t = 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub point: Option<[f64; 2]>,
+    /// `"pin"` (revolute, the default) or `"weld"` (fixed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub joint: Option<String>,
+    /// A compliant grip's stiffness, N/m (with `damping`; absent: rigid).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stiffness: Option<f64>,
+    /// A compliant grip's damping, N s/m (default 0 with `stiffness`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub damping: Option<f64>,
+}
+
+/// `[payload.solver]`
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PayloadSolverCfg {
+    /// Solver substeps per step.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub substeps: Option<u32>,
+    /// Solver iterations per substep.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub iterations: Option<u32>,
 }

@@ -7,6 +7,7 @@ mod field;
 mod formation;
 mod methods;
 mod motion;
+mod payload;
 mod robots;
 
 use formation_core::field::FieldError;
@@ -133,6 +134,7 @@ pub(super) fn validate(file: &ScenarioFile, check_default_method: bool) -> Resul
     let asked = default_method.filter(|_| check_default_method);
     let methods = methods::methods(&mut c, file, &robots.names, n, m, asked, edges.rigidity.as_ref());
     limits(&mut c, &file.limits);
+    let payload = payload::payload(&mut c, file, &robots.names);
     let comm = crate::comm::validate(file, &robots.names, &mut c.issues);
 
     if !c.issues.is_empty() {
@@ -175,6 +177,7 @@ pub(super) fn validate(file: &ScenarioFile, check_default_method: bool) -> Resul
         rigidity: edges.rigidity,
         edges_from_shape: edges.from_shape,
         comm,
+        payload,
     })
 }
 
