@@ -4,12 +4,13 @@
 
 use formation_core::Vec2;
 
-/// Solver substeps per step when `[payload.solver]` gives none: the convergence study of
-/// formation-physics (`--example convergence`) — the joint-force error stops falling past it at
-/// the planner's dt = 1 ms.
+/// Solver substeps per step when `[payload.solver]` gives none. From the convergence study of
+/// formation-physics (`--example convergence`, multibody grips, chapter 7 case 1 at the
+/// planner's dt = 1 ms): the joint-force error is 0.62 N with 1 substep, 0.125 N with 4 (1 % of
+/// the 11.5 N the grips carry) and 0.013 N with 16, at about 2 and 9 times the cost of 1.
 pub const DEFAULT_SUBSTEPS: u32 = 4;
-/// Solver iterations per substep when `[payload.solver]` gives none (rapier's default; more
-/// bought nothing measurable in the convergence study).
+/// Solver iterations per substep when `[payload.solver]` gives none: 4 changed no digit of the
+/// study's errors (the multibody grips are solved directly, not iterated).
 pub const DEFAULT_ITERATIONS: u32 = 1;
 /// Most substeps or iterations accepted (a typo such as 10⁶ would stall a run).
 pub const MAX_SOLVER_COUNT: u32 = 1000;

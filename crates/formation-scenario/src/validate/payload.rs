@@ -41,6 +41,19 @@ pub(super) fn payload(c: &mut Check, file: &ScenarioFile, names: &[String]) -> O
         return None;
     }
     let (outline, position, inertia, attachments) = (outline?, position?, inertia?, attachments?);
+    let finite = |p: &Vec2| p.x.is_finite() && p.y.is_finite();
+    let resolved_ok = outline.iter().chain(attachments.iter().map(|a| &a.point)).all(finite)
+        && finite(&position)
+        && inertia.is_finite()
+        && inertia > 0.0;
+    if !resolved_ok {
+        c.add(
+            "payload",
+            "resolves to coordinates or an inertia that are not finite positive numbers (values too large)",
+            "give coordinates and masses of a physical size",
+        );
+        return None;
+    }
     mass_ok.then(|| Payload {
         center_of_mass: polygon::centroid(&outline),
         outline,
