@@ -76,7 +76,8 @@ pub struct ObstacleSpec {
 /// multibody is solved in reduced coordinates: no drift at all (the grips are its
 /// coordinates), stable at every step tried, and converging to Method I. Impulse joints are
 /// kept for heavier payloads (a 100 g plate holds within 2 × 10⁻⁵ m), and they carry compliant
-/// grips equally.
+/// grips equally; and for large teams, whose multibody is a dense system of 3 + n degrees of
+/// freedom (`--example bench`: 100 robots, 25 ms a step against 0.22 ms with impulse joints).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum JointModel {
     /// Impulse joints between the payload and each robot.

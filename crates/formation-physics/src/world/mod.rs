@@ -12,8 +12,12 @@
 //! undamped plate only at the next step). The planner's model is f = u − k v in the constrained
 //! dynamics, which is what the force does.
 //!
-//! Joints. Both of rapier's joint kinds are built here ([`JointModel`]); the default is
-//! impulse joints, by measurement (`--example convergence`): see [`JointModel`].
+//! Joints. Both of rapier's joint kinds are built here; which is the default, and why, is
+//! measured and said at [`JointModel`]. Two behaviours of rapier 0.36's multibody, measured in
+//! tests/world.rs: it takes no force in its very first substep (it builds its dynamics there),
+//! and it applies each step's force one substep late (the plate's momentum balance is off by
+//! ḟ times one substep); both vanish as dt → 0. Its cost grows with the team much faster than
+//! the impulse joints' (`--example bench`: 25 ms a step for 100 robots against 0.2 ms).
 //!
 //! Joint forces, per robot, world frame: the force the payload exerted on the robot over the
 //! last step, the impulse the grip delivered divided by dt, measured as the robot's momentum
