@@ -9,8 +9,10 @@
 //! stops at 3.4 × 10⁻² m and 0.55 N whatever the step, substeps, iterations, payload mass
 //! (10⁻⁵–10⁻² kg) or joint kind, and also when the robots are pushed by Method I's full force
 //! (the plate then carries under 0.06 N); without the plate the same push converges at O(dt)
-//! (4.0 mm at 1 ms, 0.40 mm at 0.1 ms). The cause is not found yet: its tolerance is the
-//! plateau's, stated apart.
+//! (4.0 mm at 1 ms, 0.40 mm at 0.1 ms). The cause: case 2's triangle turns, and rapier 0.36's
+//! multibody spins a plate about 10 % slower than the rigid body it models (tests/world.rs,
+//! `a_couple_spins_the_plate_as_a_rigid_body_but_a_multibody_runs_slow`); impulse joints turn
+//! it right but diverge with a 1 g plate. Its tolerance is the plateau's, stated apart.
 
 use std::path::Path;
 

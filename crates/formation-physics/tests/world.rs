@@ -272,3 +272,55 @@ fn a_scenario_becomes_its_world() {
     let sc = formation_scenario::Scenario::load(&unicycles).unwrap_or_else(|e| panic!("{e}"));
     assert!(matches!(WorldSpec::from_scenario(&sc), Err(PhysicsError::Scenario(_))));
 }
+
+/// A triangle of robots turned by a couple (tangential forces of 0.5 N at r = 1/√3 about the
+/// plate's centre) spins up at α = 3 F r / (3 m r² + I): over 2 s impulse joints match the
+/// rigid body to 10⁻³, and the centre stays put. Rapier 0.36's multibody spins about 10 % slow
+/// (ω = 1.541 against 1.704 rad/s; robots of smaller radius change it little): an extra
+/// rotational inertia of about 0.1 kg m² that does not follow the plate's given inertia. This is
+/// what keeps chapter 7 case 2 (a turning triangle) off Method I by 3.4 cm with multibody
+/// grips, and not case 1 (the triangle does not turn). The test pins the deviation, so that a
+/// rapier that fixes it fails here and the default (spec.rs, `JointModel`) can be revisited.
+#[test]
+fn a_couple_spins_the_plate_as_a_rigid_body_but_a_multibody_runs_slow() {
+    let r = 1.0 / 3f64.sqrt();
+    let pts: Vec<Vec2> = (0..3)
+        .map(|k| {
+            let a = std::f64::consts::TAU * k as f64 / 3.0;
+            v(r * a.cos(), r * a.sin())
+        })
+        .collect();
+    let (fmag, inertia) = (0.5, 0.1 * r * r / 2.0);
+    let alpha = 3.0 * fmag * r / (3.0 * r * r + inertia);
+    for joints in [JointModel::Impulse, JointModel::Multibody] {
+        let robots: Vec<RobotSpec> =
+            pts.iter().enumerate().map(|(k, p)| robot(&format!("R{k}"), *p)).collect();
+        let mut s = spec(robots, 1e-3, 4);
+        let att =
+            (0..3).map(|k| Attachment { robot: k, point: pts[k], joint: Joint::Pin, grip: None }).collect();
+        let mut p = plate(0.1, inertia, att);
+        p.outline = pts.clone();
+        s.payload = Some(p);
+        s.solver.joints = joints;
+        let mut w = World::new(&s).unwrap();
+        for _ in 0..2000 {
+            let c = w.payload().unwrap().center_of_mass;
+            let f: Vec<Vec2> = w
+                .robots()
+                .iter()
+                .map(|st| {
+                    let d = st.position - c;
+                    v(-d.y, d.x) / d.norm() * fmag
+                })
+                .collect();
+            w.step(&f).unwrap();
+        }
+        let p = w.payload().unwrap();
+        let ratio = p.omega / (alpha * w.time());
+        assert!(p.center_of_mass.norm() < 1e-5, "{joints:?}: the centre moved to {:?}", p.center_of_mass);
+        match joints {
+            JointModel::Impulse => assert!((ratio - 1.0).abs() < 1e-3, "impulse: ω / rigid = {ratio}"),
+            JointModel::Multibody => assert!((0.85..0.95).contains(&ratio), "multibody: ω / rigid = {ratio}"),
+        }
+    }
+}
