@@ -74,12 +74,10 @@ pub struct ObstacleSpec {
 /// Method I), rapier's impulse joints are solved iteratively and diverge at dt ≤ 2 ms with 4
 /// substeps (forces of 10⁵ N, metres of drift); more iterations or substeps make it worse. A
 /// multibody is solved in reduced coordinates: no drift at all (the grips are its
-/// coordinates), stable at every step tried, and converging to Method I where the plate does
-/// not turn (case 1). Where it turns (case 2) it stays 3.4 cm off: rapier 0.36's multibody
-/// spins a plate about 10 % slower than the rigid body it models (tests/world.rs pins it), so
-/// for turning payloads that must be accurate, a heavier plate on impulse joints is the
-/// better choice until that is resolved. Impulse joints are
-/// kept for heavier payloads (a 100 g plate holds within 2 × 10⁻⁵ m), and they carry compliant
+/// coordinates), stable at every step tried, and converging to Method I at about O(dt) (with
+/// rapier's default damping of a multibody's angular degrees of freedom zeroed, see
+/// world/build.rs). Impulse joints are kept for heavier payloads (a 100 g plate holds within
+/// 2 × 10⁻⁵ m), they carry compliant
 /// grips equally; and for large teams, whose multibody is a dense system of 3 + n degrees of
 /// freedom (`--example bench`: 100 robots, 25 ms a step against 0.22 ms with impulse joints).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -5,14 +5,8 @@
 //! The same check fails when the robots lack their damping and when the joint force's sign is
 //! flipped; and pushing with Method I's full force leaves the plate nothing to carry.
 //!
-//! Case 1 converges at O(dt) (the table: 0.30 m at dt = 10 ms to 2.2 mm at 0.2 ms). Case 2
-//! stops at 3.4 × 10⁻² m and 0.55 N whatever the step, substeps, iterations, payload mass
-//! (10⁻⁵–10⁻² kg) or joint kind, and also when the robots are pushed by Method I's full force
-//! (the plate then carries under 0.06 N); without the plate the same push converges at O(dt)
-//! (4.0 mm at 1 ms, 0.40 mm at 0.1 ms). The cause: case 2's triangle turns, and rapier 0.36's
-//! multibody spins a plate about 10 % slower than the rigid body it models (tests/world.rs,
-//! `a_couple_spins_the_plate_as_a_rigid_body_but_a_multibody_runs_slow`); impulse joints turn
-//! it right but diverge with a 1 g plate. Its tolerance is the plateau's, stated apart.
+//! Both converge at about O(dt) (the table, 4 substeps: case 1 from 0.15 m at dt = 10 ms to
+//! 2.2 mm at 0.2 ms, case 2 from 3.2 cm to 0.26 mm), and the joint forces with them.
 
 use std::path::Path;
 
@@ -29,8 +23,8 @@ struct Tol {
 
 /// Case 1: measured 2.2 × 10⁻³ m and 1.1 × 10⁻² N of 11.5 N (0.1 %).
 const CASE1: Tol = Tol { position: 5e-3, force: 0.01 };
-/// Case 2: the plateau, measured 3.4 × 10⁻² m and 0.55 N of 11.5 N (4.8 %).
-const CASE2: Tol = Tol { position: 5e-2, force: 0.06 };
+/// Case 2: measured 2.6 × 10⁻⁴ m and 6.9 × 10⁻³ N of 11.5 N (0.06 %).
+const CASE2: Tol = Tol { position: 1e-3, force: 0.01 };
 
 fn load(name: &str) -> (Scenario, Reference) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs").join(name);

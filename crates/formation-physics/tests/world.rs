@@ -159,11 +159,7 @@ fn the_grips_forces_balance_the_plates_momentum() {
             JointModel::Multibody => 1.5 * 3.0 * 2.5e-4,
         };
         assert!(lin < tol, "{joints:?}: linear momentum off by {lin:e} N (scale {scale})");
-        // The angular balance holds for impulse joints; a multibody's was measured 1.1e-2 N m
-        // off (12 % of the scale), one reason the world defaults to impulse joints.
-        if joints == JointModel::Impulse {
-            assert!(ang < 2e-2 * scale, "{joints:?}: angular momentum off by {ang:e} N m (scale {scale})");
-        }
+        assert!(ang < 2e-2 * scale, "{joints:?}: angular momentum off by {ang:e} N m (scale {scale})");
     }
 }
 
@@ -274,15 +270,12 @@ fn a_scenario_becomes_its_world() {
 }
 
 /// A triangle of robots turned by a couple (tangential forces of 0.5 N at r = 1/√3 about the
-/// plate's centre) spins up at α = 3 F r / (3 m r² + I): over 2 s impulse joints match the
-/// rigid body to 10⁻³, and the centre stays put. Rapier 0.36's multibody spins about 10 % slow
-/// (ω = 1.541 against 1.704 rad/s; robots of smaller radius change it little): an extra
-/// rotational inertia of about 0.1 kg m² that does not follow the plate's given inertia. This is
-/// what keeps chapter 7 case 2 (a turning triangle) off Method I by 3.4 cm with multibody
-/// grips, and not case 1 (the triangle does not turn). The test pins the deviation, so that a
-/// rapier that fixes it fails here and the default (spec.rs, `JointModel`) can be revisited.
+/// plate's centre) spins up at α = 3 F r / (3 m r² + I): over 2 s both joint kinds match the
+/// rigid body, and the centre stays put. (Rapier's multibody damps its free angular degrees of
+/// freedom by default, which spun it 10 % slow, ω = 1.541 against 1.704 rad/s, and kept
+/// chapter 7 case 2 3.4 cm off Method I; build.rs zeroes that damping.)
 #[test]
-fn a_couple_spins_the_plate_as_a_rigid_body_but_a_multibody_runs_slow() {
+fn a_couple_spins_the_plate_as_a_rigid_body() {
     let r = 1.0 / 3f64.sqrt();
     let pts: Vec<Vec2> = (0..3)
         .map(|k| {
@@ -318,9 +311,6 @@ fn a_couple_spins_the_plate_as_a_rigid_body_but_a_multibody_runs_slow() {
         let p = w.payload().unwrap();
         let ratio = p.omega / (alpha * w.time());
         assert!(p.center_of_mass.norm() < 1e-5, "{joints:?}: the centre moved to {:?}", p.center_of_mass);
-        match joints {
-            JointModel::Impulse => assert!((ratio - 1.0).abs() < 1e-3, "impulse: ω / rigid = {ratio}"),
-            JointModel::Multibody => assert!((0.85..0.95).contains(&ratio), "multibody: ω / rigid = {ratio}"),
-        }
+        assert!((ratio - 1.0).abs() < 1e-3, "{joints:?}: ω / rigid = {ratio}");
     }
 }

@@ -161,12 +161,19 @@ pub(super) fn grips(
                 sets.impulse_joints.insert(payload, robot, joint, true);
             }
             JointModel::Multibody => {
-                sets.multibody_joints.insert(payload, robot, joint, true).ok_or_else(|| {
+                let h = sets.multibody_joints.insert(payload, robot, joint, true).ok_or_else(|| {
                     PhysicsError::Spec {
                         field: format!("payload.attachments[{k}]"),
                         problem: "closes a loop, which a multibody cannot hold".into(),
                     }
                 })?;
+                // Rapier damps every free angular degree of freedom of a multibody by default
+                // (0.1 N m s: the payload's rotation and each pin's angle), which spun a plate
+                // 10 % slower than the rigid body it models. Nothing here is damped but what
+                // the spec says.
+                if let Some((mb, _)) = sets.multibody_joints.get_mut(h) {
+                    mb.damping_mut().fill(0.0);
+                }
             }
         }
     }
