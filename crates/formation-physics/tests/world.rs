@@ -314,3 +314,24 @@ fn a_couple_spins_the_plate_as_a_rigid_body() {
         assert!((ratio - 1.0).abs() < 1e-3, "{joints:?}: ω / rigid = {ratio}");
     }
 }
+
+/// A compliant pin (stiffness 100 N/m, damping 20 N s/m) on a plate of 10⁴ kg: a robot pulled
+/// with 1 N settles F / k = 1 cm from its grip point, along the pull, with either joint kind.
+#[test]
+fn a_compliant_grip_stretches_by_force_over_stiffness() {
+    for joints in [JointModel::Impulse, JointModel::Multibody] {
+        let mut s = spec(vec![robot("A", v(0.5, 0.0))], 1e-3, 4);
+        let grip = formation_scenario::payload::Grip { stiffness: 100.0, damping: 20.0 };
+        let a = Attachment { robot: 0, point: v(0.5, 0.0), joint: Joint::Pin, grip: Some(grip) };
+        s.payload = Some(plate(1e4, 1e4, vec![a]));
+        s.solver.joints = joints;
+        let mut w = World::new(&s).unwrap();
+        for _ in 0..3000 {
+            w.step(&[v(1.0, 0.0)]).unwrap();
+        }
+        let stretch = w.robots()[0].position - w.grip_points()[0];
+        assert!((stretch - v(0.01, 0.0)).norm() < 5e-4, "{joints:?}: stretch {stretch:?}");
+        // The grip pulls back with the spring's force.
+        assert!((w.joint_forces()[0] - v(-1.0, 0.0)).norm() < 2e-2, "{joints:?}: {:?}", w.joint_forces()[0]);
+    }
+}
