@@ -8,7 +8,7 @@ use std::process::Command;
 
 use formation_core::method::MethodKind;
 use formation_core::sim::Simulation;
-use formation_runtime::realtime::sampled;
+use formation_sampled::sampled;
 use formation_scenario::comm::NS;
 use formation_scenario::{Form, Overrides, Scenario};
 use formation_tests::{config, formation_bin};

@@ -190,11 +190,11 @@ fn a_killed_coordinator_leaves_a_summary_and_whole_rows() {
 /// every channel an agent may write: all ignored, the run completes identical to `formation run`.
 #[test]
 fn forged_frames_are_ignored_and_cannot_stop_or_crash_a_run() {
-    use formation_runtime::ids::{Member, Role, RunId};
-    use formation_runtime::protocol::agent_to_coordinator::Status;
-    use formation_runtime::protocol::wire::Codec;
-    use formation_runtime::secret::RunSecret;
-    use formation_runtime::transport::{AgentPlan, Transport};
+    use formation_link::ids::{Member, Role, RunId};
+    use formation_link::protocol::agent_to_coordinator::Status;
+    use formation_link::protocol::wire::Codec;
+    use formation_link::secret::RunSecret;
+    use formation_link::transport::{AgentPlan, Transport};
 
     let _serial = serial();
     let work = tempfile::tempdir().unwrap();
@@ -421,7 +421,7 @@ fn sigterm_during_the_handshake_ends_each_role_with_130() {
         let mut args =
             vec![role, s.to_str().unwrap(), "--run", &run, "--method", "penalty", "--timeout", "60"];
         let secret = work.path().join("s.secret");
-        formation_runtime::secret::RunSecret::generate().unwrap().write_file(&secret).unwrap();
+        formation_link::secret::RunSecret::generate().unwrap().write_file(&secret).unwrap();
         let secret = secret.to_str().unwrap().to_owned();
         if role == "coordinator" {
             args.extend(["--out", out.to_str().unwrap()]);

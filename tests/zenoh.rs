@@ -6,12 +6,12 @@
 use std::path::Path;
 use std::time::Duration;
 
-use formation_runtime::ids::{RunId, COORDINATOR_ID};
-use formation_runtime::protocol::agent_to_agent::UpMsg;
-use formation_runtime::protocol::agent_to_coordinator::{AgentReport, RecMsg, Status};
-use formation_runtime::protocol::coordinator_to_agent::{Control, DownMsg};
-use formation_runtime::protocol::wire::Codec;
-use formation_runtime::secret::RunSecret;
+use formation_link::ids::{RunId, COORDINATOR_ID};
+use formation_link::protocol::agent_to_agent::UpMsg;
+use formation_link::protocol::agent_to_coordinator::{AgentReport, RecMsg, Status};
+use formation_link::protocol::coordinator_to_agent::{Control, DownMsg};
+use formation_link::protocol::wire::Codec;
+use formation_link::secret::RunSecret;
 use formation_tests::{
     assert_same_as_formation_run, config, finish, free_port, make_certs, processes_with, run_to, serial,
     start, summary, unique, wait_rows,

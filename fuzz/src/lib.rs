@@ -2,8 +2,8 @@
 //! whose header and MAC are right, so that the decoders' body checks are reached too (random
 //! bytes alone stop at the MAC).
 
-use formation_runtime::protocol::wire::{Codec, HEADER_LEN, MAGIC, WIRE_VERSION};
-use formation_runtime::secret::RunSecret;
+use formation_link::protocol::wire::{Codec, HEADER_LEN, MAGIC, WIRE_VERSION};
+use formation_link::secret::RunSecret;
 
 /// The run tag and key every target uses.
 pub const TAG: u64 = 0x0123_4567_89ab_cdef;

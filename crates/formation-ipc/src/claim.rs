@@ -12,8 +12,8 @@ use std::io::{Read, Write};
 use std::os::unix::fs::{MetadataExt, OpenOptionsExt};
 use std::path::PathBuf;
 
-use formation_runtime::ids::RunId;
-use formation_runtime::transport::TransportError;
+use formation_link::ids::RunId;
+use formation_link::transport::TransportError;
 
 use crate::naming::file_prefix;
 use crate::purge::iceoryx2_root;

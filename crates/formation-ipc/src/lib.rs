@@ -1,5 +1,5 @@
 //! The iceoryx2 transport of formation: [`Iceoryx2`] implements the runtime's
-//! [`Transport`](formation_runtime::transport::Transport) over iceoryx2 0.10 shared-memory
+//! [`Transport`](formation_link::transport::Transport) over iceoryx2 0.10 shared-memory
 //! publish-subscribe, for the processes of a run on one host. Nothing here knows what a frame
 //! means; the runtime does.
 //!
@@ -49,8 +49,8 @@ pub mod topic;
 pub mod transport;
 
 pub use fan_in::{FanIn, FanInError};
-pub use formation_runtime::ids::{Role, RunId, RunIdError};
-pub use formation_runtime::wait::{self, WaitStrategy};
+pub use formation_link::ids::{Role, RunId, RunIdError};
+pub use formation_link::wait::{self, WaitStrategy};
 pub use limits::Limits;
 pub use liveness::{
     CheckError, CleanupReport, DeathEvidence, Liveness, LivenessError, NodeInfo, NodeStatus, PeerSet,

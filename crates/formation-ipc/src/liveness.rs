@@ -23,7 +23,7 @@ use iceoryx2::config::Config;
 use iceoryx2::node::{NodeCleanupFailure, NodeListFailure, NodeState, NodeView};
 use iceoryx2::prelude::*;
 
-use formation_runtime::ids::{Member, Peer, RunId};
+use formation_link::ids::{Member, Peer, RunId};
 
 use crate::naming::{member_of, run_config};
 

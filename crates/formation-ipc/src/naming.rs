@@ -11,7 +11,7 @@
 //!   run is its own iceoryx2 domain: concurrent runs cannot see or disturb each other, node
 //!   listing only visits this run's nodes, and leftovers of a run are recognisable by name.
 
-use formation_runtime::ids::{Member, Role, RunId};
+use formation_link::ids::{Member, Role, RunId};
 use iceoryx2::config::Config;
 use iceoryx2::prelude::{FileName, SemanticString};
 

@@ -8,7 +8,7 @@ use iceoryx2::node::{NodeCreationFailure, NodeWaitFailure};
 use iceoryx2::prelude::*;
 
 use crate::liveness::Liveness;
-use formation_runtime::ids::{Member, Role, RunId};
+use formation_link::ids::{Member, Role, RunId};
 
 use crate::naming::{member_node_name, role_node_name, run_config};
 

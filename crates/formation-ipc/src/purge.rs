@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 use iceoryx2::prelude::SemanticString;
 
 use crate::liveness::{Liveness, LivenessError, NodeStatus};
-use formation_runtime::ids::RunId;
+use formation_link::ids::RunId;
 
 use crate::naming::{file_prefix, run_config};
 

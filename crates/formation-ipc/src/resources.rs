@@ -3,9 +3,9 @@
 //! segments there; a process touching a page beyond the free space dies of SIGBUS, so a run that
 //! cannot fit must be refused before it starts), and the permissions of the run's files.
 
-use formation_runtime::ids::RunId;
-use formation_runtime::protocol::wire::{MAX_FRAME, MAX_SMALL_FRAME};
-use formation_runtime::transport::{CoordinatorPlan, TransportError, BLOB_CAPACITY, RECORD_CAPACITY};
+use formation_link::ids::RunId;
+use formation_link::protocol::wire::{MAX_FRAME, MAX_SMALL_FRAME};
+use formation_link::transport::{CoordinatorPlan, TransportError, BLOB_CAPACITY, RECORD_CAPACITY};
 
 use crate::naming::file_prefix;
 use crate::purge::SHM_DIR;
@@ -22,7 +22,7 @@ pub fn fds_needed(links: usize, n: usize) -> u64 {
 /// Raises the open-file limit and refuses when even the hard limit is too low for `links` stage
 /// services in a team of `n`.
 pub fn ensure_fds(role: &str, links: usize, n: usize) -> Result<(), TransportError> {
-    formation_runtime::rlimit::ensure_nofile(role, fds_needed(links, n)).map_err(TransportError::Resources)
+    formation_link::host::ensure_nofile(role, fds_needed(links, n)).map_err(TransportError::Resources)
 }
 
 /// Bytes of shared memory a run of this shape maps at most (the segments' apparent sizes): per
@@ -55,7 +55,7 @@ pub fn shm_needed(plan: &CoordinatorPlan) -> u64 {
 /// Refuses a run whose shared memory would not fit in `/dev/shm`.
 pub fn check_shm(plan: &CoordinatorPlan) -> Result<(), TransportError> {
     let need = shm_needed(plan);
-    match formation_runtime::space::free_bytes(std::path::Path::new(SHM_DIR)) {
+    match formation_link::host::free_bytes(std::path::Path::new(SHM_DIR)) {
         Some(free) if free < need => Err(TransportError::Resources(format!(
             "a run of {} robots needs about {:.1} MiB of shared memory in {SHM_DIR}, which has {:.1} MiB free: \
              remove what fills it (`formation purge` removes the leftovers of crashed runs) or enlarge it \

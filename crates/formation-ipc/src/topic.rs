@@ -20,7 +20,7 @@ use crate::limits::Limits;
 use crate::liveness::{CheckError, DeathEvidence, Liveness, LivenessError, PeerSet};
 use crate::naming::service_name;
 use crate::participant::{termination_requested, Participant};
-use formation_runtime::wait::{Idle, Idler, WaitStrategy};
+use formation_link::wait::{Idle, Idler, WaitStrategy};
 
 /// Payload types that can travel over a [`Topic`]: fixed-layout, self-contained values.
 ///

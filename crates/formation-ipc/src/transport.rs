@@ -15,9 +15,9 @@
 
 use std::time::{Duration, Instant};
 
-use formation_runtime::ids::{Member, Peer, RunId};
-use formation_runtime::protocol::wire::{HEADER_LEN, MAC_LEN, MAX_FRAME, MAX_SMALL_FRAME};
-use formation_runtime::transport::{
+use formation_link::ids::{Member, Peer, RunId};
+use formation_link::protocol::wire::{HEADER_LEN, MAC_LEN, MAX_FRAME, MAX_SMALL_FRAME};
+use formation_link::transport::{
     AgentLink, AgentPlan, CoordinatorLink, CoordinatorPlan, Evidence, Inputs, Link, PeerGone, RunClaim,
     Transport, TransportError, BLOB_CAPACITY, RECORD_CAPACITY,
 };

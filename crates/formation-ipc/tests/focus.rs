@@ -6,8 +6,8 @@ use std::sync::{Arc, Barrier};
 use std::time::{Duration, Instant};
 
 use formation_ipc::Iceoryx2;
-use formation_runtime::ids::{Member, Role, RunId};
-use formation_runtime::transport::{AgentPlan, CoordinatorPlan, Inputs, Transport};
+use formation_link::ids::{Member, Role, RunId};
+use formation_link::transport::{AgentPlan, CoordinatorPlan, Inputs, Transport};
 
 /// A frame as the transport carries it: 40 header bytes whose length field says "no body",
 /// then the 16 MAC bytes (the transport does not open frames).

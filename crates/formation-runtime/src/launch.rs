@@ -18,12 +18,12 @@ use formation_core::sim::{Outcome, Probe};
 use formation_core::{Instant, Vec2};
 use formation_scenario::{Overrides, Scenario};
 
-use crate::ids::{Role, RunId};
-use crate::output::{read_trajectory, RunFailure, RunForm, Summary};
-use crate::secret::RunSecret;
-use crate::transport::{CoordinatorPlan, Transport};
-use crate::wait::{Termination, WaitStrategy};
-use crate::{neighbours, EXIT_ERROR, EXIT_NUMERICAL, EXIT_OK, EXIT_PEER, EXIT_REFUSED, EXIT_TERMINATED};
+use crate::{EXIT_ERROR, EXIT_NUMERICAL, EXIT_OK, EXIT_PEER, EXIT_REFUSED, EXIT_TERMINATED};
+use formation_link::ids::{Role, RunId};
+use formation_link::secret::RunSecret;
+use formation_link::transport::{CoordinatorPlan, Transport};
+use formation_link::wait::{Termination, WaitStrategy};
+use formation_runfiles::{read_trajectory, RunFailure, RunForm, Summary};
 
 /// What `formation launch` was asked to do.
 #[derive(Debug, Clone)]
@@ -52,7 +52,7 @@ pub struct LaunchOptions {
     /// here, nothing more).
     pub placement: Placement,
     /// What to do when the output folder holds an earlier run's results.
-    pub existing: crate::output::dir::Existing,
+    pub existing: formation_runfiles::dir::Existing,
 }
 
 /// Where the processes of a run run (`formation launch --hosts`), and the arguments a
@@ -113,7 +113,7 @@ fn spawn(
     pgid: i32,
     secret: &RunSecret,
 ) -> Result<Child> {
-    let stderr = crate::output::dir::append_private(log)?;
+    let stderr = formation_runfiles::dir::append_private(log)?;
     let mut cmd = match prefix.split_first() {
         Some((first, rest)) => {
             let mut c = Command::new(first);
@@ -165,7 +165,7 @@ fn signal_group(pgid: i32, sig: i32) {
 /// The coordinator's plan of a scenario under `kind` (to check resources before starting).
 pub fn coordinator_plan(sc: &Scenario, kind: MethodKind) -> Result<CoordinatorPlan> {
     let method = sc.build_split(kind)?;
-    let nb = neighbours(&sc.problem);
+    let nb = sc.problem.formation.neighbours();
     Ok(CoordinatorPlan {
         uplinks: method.has_coordinator(),
         downlinks: method.has_coordinator(),
@@ -186,7 +186,7 @@ pub fn launch<T: Transport>(
     let plan = coordinator_plan(&sc, kind)?;
     transport.check_resources(&plan)?;
     // The children inherit the raised limit; the launcher itself holds a pipe or two per child.
-    crate::rlimit::ensure_nofile("launch", (4 * n + 64) as u64).map_err(anyhow::Error::msg)?;
+    formation_link::host::ensure_nofile("launch", (4 * n + 64) as u64).map_err(anyhow::Error::msg)?;
     let run = match &opts.run {
         Some(r) => r.clone(),
         None => RunId::unique(&format!(
@@ -199,7 +199,7 @@ pub fn launch<T: Transport>(
     // Both claims hold until every child is reaped: the run id on this host (a second launch
     // under a live id is refused here), then the output folder (one run writes into it).
     let _id_claim = transport.claim(&run)?;
-    let _dir_claim = crate::output::prepare_run_dir(&out, run.as_str(), &sc, opts.existing)?;
+    let _dir_claim = formation_runfiles::prepare_run_dir(&out, run.as_str(), &sc, opts.existing)?;
     let secret = RunSecret::generate()?;
     let realtime = opts.clock == crate::realtime::ClockMode::Realtime;
     // A real-time run can be steered from outside (`formation steer`): the secret stays in the
@@ -329,7 +329,7 @@ pub fn launch<T: Transport>(
         // reports; the others get that long to follow.
         let agent_follow = if realtime {
             Duration::from_secs_f64(
-                sc.comm.dead_after() + crate::realtime::sampled::rest_bound(&sc.comm) + 5.0,
+                sc.comm.dead_after() + formation_sampled::sampled::rest_bound(&sc.comm) + 5.0,
             )
         } else {
             Duration::from_secs(3)
@@ -407,13 +407,13 @@ fn settle(
     if !path.exists() {
         // It ended before the run began: an empty trajectory (the header), so that every run
         // folder reads back.
-        crate::output::TrajectoryWriter::for_problem(out, &sc.names, &sc.problem)?.finish()?;
+        formation_runfiles::TrajectoryWriter::for_problem(out, &sc.names, &sc.problem)?.finish()?;
     }
-    let rows = crate::output::truncate_to_whole_rows(&path).unwrap_or(0);
+    let rows = formation_runfiles::truncate_to_whole_rows(&path).unwrap_or(0);
     let first = culprit.map(|(k, s)| {
         format!(
             "{} ended first ({}), then ",
-            crate::fault::who(Role::Agent(k as u32), &sc.names),
+            formation_link::fault::who(Role::Agent(k as u32), &sc.names),
             describe(&s)
         )
     });
@@ -434,12 +434,12 @@ fn settle(
             message: message.clone(),
         });
     }
-    summary.runtime = Some(crate::output::RuntimeSummary {
+    summary.runtime = Some(formation_runfiles::RuntimeSummary {
         run_id: run.as_str().to_string(),
         processes: sc.problem.n() + 1,
         wait: String::new(),
         timeout_s: timeout.as_secs_f64(),
-        coordinator: crate::output::CoordinatorReport { stages: 0, wait_s: 0.0, wait_max_s: 0.0 },
+        coordinator: formation_runfiles::CoordinatorReport { stages: 0, wait_s: 0.0, wait_max_s: 0.0 },
         agents: vec![None; sc.problem.n()],
         handshake: vec![],
     });

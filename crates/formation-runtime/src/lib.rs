@@ -7,28 +7,18 @@
 //! its neighbours' uplinks (Method II) or the coordinator's downlink (Methods I and III), so the
 //! run computes exactly what `formation run` computes.
 //!
-//! The runtime is generic over a [`transport::Transport`]: the agent and the coordinator speak
-//! [`protocol`] frames through [`transport::AgentLink`] / [`transport::CoordinatorLink`], and
-//! every deadline, liveness decision, membership and authentication rule is here, the same over
-//! every transport (`formation-ipc`: shared memory on one host; [`memory`]: threads of one
-//! process, for tests).
+//! The runtime is generic over a `formation_link::transport::Transport`: the agent and the
+//! coordinator speak `formation_link::protocol` frames through the transport's endpoint sets,
+//! and every deadline, liveness decision, membership and authentication rule is here, the same
+//! over every transport (`formation-ipc`: shared memory on one host; `formation-zenoh`: across
+//! hosts; `formation_link::memory`: threads of one process, for tests). Its files are
+//! `formation-runfiles`'s; the real-time model it runs is `formation-sampled`'s.
 
 pub mod agent;
 pub mod coordinator;
-pub mod fault;
-pub mod ids;
 pub mod launch;
 pub mod logging;
-pub mod memory;
-pub mod output;
-pub mod progress;
-pub mod protocol;
 pub mod realtime;
-pub mod rlimit;
-pub mod secret;
-pub mod space;
-pub mod transport;
-pub mod wait;
 
 use std::path::PathBuf;
 use std::time::Duration;
@@ -36,9 +26,7 @@ use std::time::Duration;
 use formation_core::method::MethodKind;
 use formation_scenario::Overrides;
 
-pub use ids::{Member, Peer, Role, RunId, RunIdError};
-pub use secret::RunSecret;
-pub use wait::{Termination, WaitStrategy};
+use formation_link::{RunId, RunSecret, Termination, WaitStrategy};
 
 /// Exit status: the run completed.
 pub const EXIT_OK: u8 = 0;
@@ -84,28 +72,4 @@ pub struct RunSpec {
     pub termination: Termination,
     /// Lock-step (every stage a rendezvous) or real time (every robot on CLOCK_MONOTONIC).
     pub clock: realtime::ClockMode,
-}
-
-/// The constraint neighbours of every robot, sorted, without duplicates.
-pub fn neighbours(p: &formation_core::problem::Problem) -> Vec<Vec<usize>> {
-    (0..p.n())
-        .map(|r| {
-            let mut v: Vec<usize> = p
-                .formation
-                .incident(r)
-                .iter()
-                .map(|&e| {
-                    let edge = &p.formation.edges()[e];
-                    if edge.i == r {
-                        edge.j
-                    } else {
-                        edge.i
-                    }
-                })
-                .collect();
-            v.sort_unstable();
-            v.dedup();
-            v
-        })
-        .collect()
 }

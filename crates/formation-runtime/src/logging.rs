@@ -30,9 +30,9 @@ fn filter(default_filter: &str) -> tracing_subscriber::EnvFilter {
 /// by `default_filter` (an `EnvFilter` directive string).
 pub fn to_file(path: &Path, default_filter: &str) -> Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        crate::output::dir::ensure(dir)?;
+        formation_runfiles::dir::ensure(dir)?;
     }
-    let file: File = crate::output::dir::append_private(path).context("cannot open the log file")?;
+    let file: File = formation_runfiles::dir::append_private(path).context("cannot open the log file")?;
     tracing_subscriber::fmt()
         .with_env_filter(filter(default_filter))
         .with_ansi(false)

@@ -1,5 +1,5 @@
 //! The Zenoh transport of formation: [`Zenoh`] implements the runtime's
-//! [`Transport`](formation_runtime::transport::Transport) over Zenoh 1.10 sessions, so that the
+//! [`Transport`](formation_link::transport::Transport) over Zenoh 1.10 sessions, so that the
 //! coordinator and every agent of a run can each be on its own host. The frames, deadlines,
 //! membership and failure reports are the runtime's, the same as over shared memory on one
 //! host.

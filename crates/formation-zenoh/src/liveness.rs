@@ -9,8 +9,8 @@ use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use formation_runtime::ids::{Member, Peer};
-use formation_runtime::transport::{Evidence, PeerGone};
+use formation_link::ids::{Member, Peer};
+use formation_link::transport::{Evidence, PeerGone};
 
 /// How long an exact peer (known from the handshake) may stay unseen before it counts as gone:
 /// its token travels on its own and may arrive after its first frames.
@@ -29,7 +29,7 @@ impl Members {
         self.alive.lock().unwrap_or_else(|p| p.into_inner()).insert(m, alive);
     }
 
-    /// The first of `peers` that is gone (see [`formation_runtime::transport::Link::check_peers`]).
+    /// The first of `peers` that is gone (see [`formation_link::transport::Link::check_peers`]).
     pub(crate) fn check(&self, peers: &[Peer]) -> Result<(), PeerGone> {
         let table = self.alive.lock().unwrap_or_else(|p| p.into_inner());
         for p in peers {
@@ -76,7 +76,7 @@ pub(crate) type SharedMembers = Arc<Members>;
 #[cfg(test)]
 mod tests {
     use super::*;
-    use formation_runtime::ids::Role;
+    use formation_link::ids::Role;
 
     #[test]
     fn peers_are_gone_once_seen_and_vanished_and_exact_ones_when_never_seen() {

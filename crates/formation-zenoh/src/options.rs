@@ -21,7 +21,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use formation_runtime::ids::Role;
+use formation_link::ids::Role;
 
 /// The lease a process announces: a peer that sends nothing for this long is dropped.
 /// 1 s keeps the detection of a host cut off within the runtime's 2 s (measured in

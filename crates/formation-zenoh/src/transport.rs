@@ -3,7 +3,7 @@
 //!
 //! Every channel of the runtime is one key expression, `formation/<run>/<channel>` (`up/<k>`,
 //! `down/<k>`, `rec`, `status`, `ctl`), and a frame travels as the payload of one put, its bytes
-//! unchanged ([`formation_runtime::protocol::wire`] is the only format). Publishers are reliable
+//! unchanged ([`formation_link::protocol::wire`] is the only format). Publishers are reliable
 //! (TCP) with blocking congestion control, so a full queue slows the sender instead of dropping;
 //! they are `express` (sent at once, not batched), since every stage waits for them. Zenoh keeps
 //! per-publisher order over one route; no history is asked for. Subscriber callbacks copy each
@@ -13,9 +13,9 @@
 use std::sync::Arc;
 use std::time::Instant;
 
-use formation_runtime::ids::{Member, Peer, Role, RunId};
-use formation_runtime::protocol::wire::MAX_FRAME;
-use formation_runtime::transport::{
+use formation_link::ids::{Member, Peer, Role, RunId};
+use formation_link::protocol::wire::MAX_FRAME;
+use formation_link::transport::{
     AgentLink, AgentPlan, CoordinatorLink, CoordinatorPlan, Link, PeerGone, Transport, TransportError,
     BLOB_CAPACITY, RECORD_CAPACITY,
 };

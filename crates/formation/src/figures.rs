@@ -9,7 +9,7 @@ use formation_core::field::{Shape, Term};
 use formation_core::{Instant, Vec2};
 
 use formation_plot::{self as plot, robot_color, Obstacle, Series, WorkspacePlot};
-use formation_runtime::output::Trajectory;
+use formation_runfiles::Trajectory;
 use formation_scenario::Scenario;
 
 fn shape(s: &Shape) -> Obstacle {
@@ -258,13 +258,13 @@ pub fn error_figure(runs: &[(&str, &Trajectory)], title: &str, out_stem: &Path) 
 /// `formation plot <run dir>`: the run's workspace and formation-error figures, next to its
 /// outputs. The scenario is the one named in the run's summary unless given.
 pub fn plot_run(dir: &Path, scenario: Option<&Path>) -> Result<Vec<std::path::PathBuf>> {
-    let summary = formation_runtime::output::Summary::read(dir)?;
+    let summary = formation_runfiles::Summary::read(dir)?;
     let file = match scenario {
         Some(p) => p.to_path_buf(),
         None => std::path::PathBuf::from(&summary.file),
     };
     let sc = Scenario::load(&file)?;
-    let tr = formation_runtime::output::read_trajectory(&dir.join("trajectory.csv"))?;
+    let tr = formation_runfiles::read_trajectory(&dir.join("trajectory.csv"))?;
     if sc.name() != summary.scenario || sc.names != tr.names {
         anyhow::bail!(
             "{} is not the scenario of the run in {} (that run is of scenario {:?} with robots {:?}; this file \

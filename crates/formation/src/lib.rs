@@ -8,6 +8,7 @@
 pub mod field_cmd;
 pub mod figures;
 pub mod hosts;
+pub mod progress;
 pub mod replay;
 pub mod report;
 pub mod rigidity_cmd;

@@ -8,7 +8,8 @@ use formation::run::{execute, human_summary, RunOptions};
 use formation_core::integrate::Integrator;
 use formation_core::method::MethodKind;
 use formation_ipc::Iceoryx2;
-use formation_runtime::{agent, coordinator, launch, logging, RunId, RunSecret, RunSpec, Termination};
+use formation_link::{RunId, RunSecret, Termination};
+use formation_runtime::{agent, coordinator, launch, logging, RunSpec};
 use formation_runtime::{EXIT_ERROR, EXIT_NUMERICAL, EXIT_OK, EXIT_REFUSED};
 use formation_scenario::{Form, Overrides, Scenario, ScenarioError};
 use formation_zenoh::Zenoh;
@@ -467,7 +468,7 @@ struct RuntimeArgs {
     /// How a waiting process waits: `ptb:POLLS:BLOCK` (poll POLLS times with sched_yield, then
     /// block at most BLOCK on the event), `yield:POLLS`, `spin:N`, or `block`.
     #[arg(long, default_value = "ptb:20:5ms")]
-    wait: formation_runtime::WaitStrategy,
+    wait: formation_link::WaitStrategy,
     /// Seconds a process waits for a peer's awaited message before it declares the peer stuck
     /// (a dead peer is noticed within tens of milliseconds whatever this is). Default 10: long
     /// enough for a loaded machine to deschedule a process for seconds; at most one day.
@@ -618,7 +619,7 @@ impl SecretArgs {
         if self.secret_stdin {
             return Ok(RunSecret::from_stdin()?);
         }
-        Ok(formation_runtime::secret::in_run_dir(run, dir, create, std::time::Duration::from_secs(30))?)
+        Ok(formation_link::secret::in_run_dir(run, dir, create, std::time::Duration::from_secs(30))?)
     }
 }
 
@@ -853,7 +854,7 @@ fn main() -> ExitCode {
             };
             match launched {
                 Ok(l) => {
-                    let summary = formation_runtime::output::Summary::read(&l.out);
+                    let summary = formation_runfiles::Summary::read(&l.out);
                     if let Ok(s) = &summary {
                         if !quiet {
                             let processes = s.runtime.as_ref().map_or(0, |r| r.processes);
@@ -980,7 +981,7 @@ fn main() -> ExitCode {
                 Err(e) => report(e),
             }
         }
-        Command::Summary { run_dir } => match formation_runtime::output::Summary::read(&run_dir) {
+        Command::Summary { run_dir } => match formation_runfiles::Summary::read(&run_dir) {
             Ok(s) => {
                 print!("{}", s.human(&run_dir));
                 ExitCode::SUCCESS
@@ -1061,8 +1062,8 @@ fn main() -> ExitCode {
 }
 
 /// `--replace`.
-fn existing(replace: bool) -> formation_runtime::output::dir::Existing {
-    use formation_runtime::output::dir::Existing;
+fn existing(replace: bool) -> formation_runfiles::dir::Existing {
+    use formation_runfiles::dir::Existing;
     if replace {
         Existing::Replace
     } else {
@@ -1090,8 +1091,8 @@ fn report(e: anyhow::Error) -> ExitCode {
     // before anything started, like an invalid scenario.
     let refused = e.chain().any(|c| {
         matches!(
-            c.downcast_ref::<formation_runtime::transport::TransportError>(),
-            Some(formation_runtime::transport::TransportError::Resources(_))
+            c.downcast_ref::<formation_link::transport::TransportError>(),
+            Some(formation_link::transport::TransportError::Resources(_))
         )
     });
     ExitCode::from(if refused { EXIT_REFUSED } else { EXIT_ERROR })
@@ -1119,7 +1120,7 @@ fn role(
         Ok(t) => t,
         Err(e) => return report(anyhow::anyhow!("cannot install the signal handler: {e}")),
     };
-    use formation_runtime::output::dir;
+    use formation_runfiles::dir;
     let claim = if writes { dir::join(&dir, run.as_str()) } else { dir::ensure(&dir).map(|()| None) };
     let r = claim
         .and_then(|claim| match log {

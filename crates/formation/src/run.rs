@@ -7,11 +7,12 @@ use anyhow::Result;
 use formation_core::method::MethodKind;
 use formation_core::sim::{Outcome, Simulation};
 
-use formation_runtime::output::dir::{Existing, RunDir};
-use formation_runtime::output::RunFailure;
-use formation_runtime::output::{default_out_dir, ChoiceSummary, RunForm, Summary, TrajectoryWriter};
-use formation_runtime::progress::Progress;
-use formation_runtime::realtime::{sampled, ClockMode};
+use crate::progress::Progress;
+use formation_runfiles::dir::{Existing, RunDir};
+use formation_runfiles::RunFailure;
+use formation_runfiles::{default_out_dir, ChoiceSummary, RunForm, Summary, TrajectoryWriter};
+use formation_runtime::realtime::ClockMode;
+use formation_sampled::sampled;
 use formation_scenario::{Form, Overrides, Scenario};
 
 /// What `formation run` was asked to do.
@@ -104,7 +105,7 @@ fn outputs(opts: &RunOptions, sc: &Scenario, kind: MethodKind) -> Result<(RunDir
     let out_dir = opts.out.clone().unwrap_or_else(|| default_out_dir(sc.name(), kind.name()));
     let name =
         out_dir.file_name().map_or_else(|| "formation-run".into(), |n| n.to_string_lossy().into_owned());
-    let claim = formation_runtime::output::prepare_run_dir(&out_dir, &name, sc, opts.existing)?;
+    let claim = formation_runfiles::prepare_run_dir(&out_dir, &name, sc, opts.existing)?;
     let traj = TrajectoryWriter::for_problem(&out_dir, &sc.names, &sc.problem)?;
     Ok((claim, traj))
 }
@@ -146,7 +147,7 @@ fn execute_sampled(opts: &RunOptions, sc: &Scenario, kind: MethodKind) -> Result
             cause: message.clone(),
             message,
         });
-        summary.status = formation_runtime::output::RunStatus::Failed;
+        summary.status = formation_runfiles::RunStatus::Failed;
         summary.metrics.target_reached = false;
     }
     // summary.json is a pure function of the scenario and the seed (same seed, same bytes):

@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use formation_core::method::MethodKind;
 use formation_plot::{lines, robot_color, LinePlot, Series};
-use formation_runtime::realtime::sampled;
+use formation_sampled::sampled;
 use formation_scenario::comm::{Comm, NS};
 use formation_scenario::{Overrides, Scenario};
 

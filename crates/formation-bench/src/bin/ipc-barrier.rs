@@ -344,7 +344,7 @@ fn star_child(args: &Args, run: &RunId, me: u32) -> u8 {
     let role = if me == 0 { Role::Coordinator } else { Role::Agent(me - 1) };
     let parent = std::os::unix::process::parent_id();
     // The hub holds 2 (N - 1) services of about a dozen descriptors each.
-    let _ = formation_runtime::rlimit::raise_nofile();
+    let _ = formation_link::host::raise_nofile();
     // Full liveness listings as seldom as the runtime's (each reads every node of the run).
     let full = formation_ipc::transport::full_liveness_interval(args.procs as usize);
     let participant = match Participant::join(run, role) {

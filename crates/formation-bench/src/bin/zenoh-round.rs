@@ -20,8 +20,8 @@ use std::collections::HashSet;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
-use formation_runtime::ids::Role;
-use formation_runtime::WaitStrategy;
+use formation_link::ids::Role;
+use formation_link::WaitStrategy;
 use formation_zenoh::ZenohOptions;
 use zenoh::handlers::FifoChannelHandler;
 use zenoh::pubsub::Subscriber;

@@ -161,6 +161,30 @@ impl Formation {
         &self.incident[robot]
     }
 
+    /// The constraint neighbours of every robot (the other ends of its edges), sorted, each
+    /// once: whose uplinks a robot reads under Method II, and how the channels are sized.
+    pub fn neighbours(&self) -> Vec<Vec<usize>> {
+        (0..self.n_robots())
+            .map(|r| {
+                let mut v: Vec<usize> = self
+                    .incident(r)
+                    .iter()
+                    .map(|&e| {
+                        let edge = &self.edges()[e];
+                        if edge.i == r {
+                            edge.j
+                        } else {
+                            edge.i
+                        }
+                    })
+                    .collect();
+                v.sort_unstable();
+                v.dedup();
+                v
+            })
+            .collect()
+    }
+
     /// Sorted times at which some schedule has a kink; the integrator makes them step boundaries.
     pub fn kinks(&self) -> &[f64] {
         &self.kinks

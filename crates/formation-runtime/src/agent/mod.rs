@@ -15,16 +15,16 @@ use formation_core::Instant;
 use formation_scenario::Scenario;
 use tracing::{debug, error, info, warn};
 
-use crate::fault::PeerFault;
-use crate::ids::{Member, Peer, Role};
-use crate::protocol::agent_to_agent::UpMsg;
-use crate::protocol::agent_to_coordinator::{AgentReport, Hello, RecMsg, Status, RECORD_STATE_MAX};
-use crate::protocol::coordinator_to_agent::{Control, RECORD_WINDOW};
-use crate::protocol::wire::{Codec, Sequence};
-use crate::protocol::{check_stage, note_ignored, StageKey, PROTOCOL_VERSION};
-use crate::transport::{AgentLink, AgentPlan, Inputs, Transport};
-use crate::wait::{Polled, WaitError, Waiter};
-use crate::{neighbours, RunSpec, EXIT_NUMERICAL, EXIT_OK, EXIT_PEER, EXIT_REFUSED, EXIT_TERMINATED};
+use crate::{RunSpec, EXIT_NUMERICAL, EXIT_OK, EXIT_PEER, EXIT_REFUSED, EXIT_TERMINATED};
+use formation_link::fault::PeerFault;
+use formation_link::ids::{Member, Peer, Role};
+use formation_link::protocol::agent_to_agent::UpMsg;
+use formation_link::protocol::agent_to_coordinator::{AgentReport, Hello, RecMsg, Status, RECORD_STATE_MAX};
+use formation_link::protocol::coordinator_to_agent::{Control, RECORD_WINDOW};
+use formation_link::protocol::wire::{Codec, Sequence};
+use formation_link::protocol::{check_stage, note_ignored, StageKey, PROTOCOL_VERSION};
+use formation_link::transport::{AgentLink, AgentPlan, Inputs, Transport};
+use formation_link::wait::{Polled, WaitError, Waiter};
 
 /// How often an agent repeats its hello until the coordinator answers.
 const HELLO_EVERY: Duration = Duration::from_millis(200);
@@ -87,7 +87,7 @@ pub fn run<T: Transport>(transport: &T, spec: &RunSpec, robot: usize) -> Result<
             return Ok(EXIT_REFUSED);
         }
     };
-    let nb = neighbours(&sc.problem);
+    let nb = sc.problem.formation.neighbours();
     let peers_needed = !method.has_coordinator() && !sc.problem.formation.is_empty();
     let plan = AgentPlan {
         robot: robot as u32,
@@ -185,8 +185,8 @@ impl<'a> Agent<'a> {
             coordinator: Peer::any(Role::Coordinator),
             acked: 0,
             report: AgentReport { robot: robot as u32, ..AgentReport::default() },
-            frame: Vec::with_capacity(crate::protocol::wire::MAX_FRAME),
-            inbox: Vec::with_capacity(crate::protocol::wire::MAX_FRAME),
+            frame: Vec::with_capacity(formation_link::protocol::wire::MAX_FRAME),
+            inbox: Vec::with_capacity(formation_link::protocol::wire::MAX_FRAME),
             step: 0,
         }
     }
@@ -547,7 +547,7 @@ impl<'a> Agent<'a> {
                     }
                     Err(e) => return Err(fault(format!("a downlink that {e}"))),
                 };
-                if h.sender != crate::ids::COORDINATOR_ID || m.robot != robot {
+                if h.sender != formation_link::ids::COORDINATOR_ID || m.robot != robot {
                     return Err(fault(format!(
                         "a downlink for robot {} from sender {} on robot {robot}'s channel",
                         m.robot, h.sender
@@ -715,7 +715,7 @@ impl ControlIn<'_> {
                     continue;
                 }
             };
-            if h.sender != crate::ids::COORDINATOR_ID {
+            if h.sender != formation_link::ids::COORDINATOR_ID {
                 warn!(sender = h.sender, "ignored a control frame not sent by the coordinator");
                 *self.skipped += 1;
                 continue;

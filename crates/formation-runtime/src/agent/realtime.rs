@@ -8,7 +8,7 @@
 //! It publishes its state (stamped with the instant) to whoever reads it and to the
 //! coordinator's record, and at the end reports what its loop and links measured.
 //!
-//! [`Slot`]: crate::realtime::network::Slot
+//! [`Slot`]: formation_sampled::network::Slot
 
 use std::time::{Duration, Instant as Clock};
 
@@ -20,20 +20,20 @@ use formation_scenario::Scenario;
 use tracing::{info, warn};
 
 use super::{accept_seq, Agent, Stop};
-use crate::fault::PeerFault;
-use crate::ids::Role;
-use crate::output::CommEvent;
-use crate::protocol::agent_to_agent::UpMsg;
-use crate::protocol::agent_to_coordinator::{LoopReport, RecMsg, Status};
-use crate::protocol::coordinator_to_agent::Control;
-use crate::protocol::wire::Sequence;
 use crate::realtime::clock::{now_ns, sleep_until, Schedule};
-use crate::realtime::control::{Event, ForceMsg, Start};
-use crate::realtime::network::Held;
-use crate::realtime::resample::state_of;
-use crate::realtime::robot::{RobotLoop, Tick};
 use crate::realtime::steer::retarget;
-use crate::transport::AgentLink;
+use formation_link::fault::PeerFault;
+use formation_link::ids::Role;
+use formation_link::protocol::agent_to_agent::UpMsg;
+use formation_link::protocol::agent_to_coordinator::{LoopReport, RecMsg, Status};
+use formation_link::protocol::coordinator_to_agent::Control;
+use formation_link::protocol::wire::Sequence;
+use formation_link::transport::AgentLink;
+use formation_runfiles::CommEvent;
+use formation_sampled::control::{Event, ForceMsg, Start};
+use formation_sampled::network::Held;
+use formation_sampled::resample::state_of;
+use formation_sampled::robot::{RobotLoop, Tick};
 
 /// How often a real-time process checks that the coordinator is still there.
 pub(crate) const PEER_CHECK_EVERY: Duration = Duration::from_millis(100);
@@ -190,7 +190,7 @@ impl Agent<'_> {
             stale_s = s.stale_s,
             "real-time loop done"
         );
-        let (loop_entry, links) = crate::realtime::robot_entries(&robot.ctrl, comm, &sc.names);
+        let (loop_entry, links) = formation_sampled::robot_entries(&robot.ctrl, comm, &sc.names);
         for l in &links {
             info!(from = %l.from, lost = l.lost, overwritten = l.overwritten, late = l.late,
                 age_p50_s = l.age_s.p50, age_p99_s = l.age_s.p99, age_max_s = l.age_s.max, "link");
@@ -241,14 +241,15 @@ impl Agent<'_> {
 
     /// Takes every frame that has arrived into the controller's slots (non-blocking).
     fn take_inputs(&mut self, link: &mut dyn AgentLink, robot: &mut RobotLoop) -> Result<(), Stop> {
-        let tr = |e: crate::transport::TransportError| Stop::Peer(PeerFault::Transport(e.to_string()));
+        let tr =
+            |e: formation_link::transport::TransportError| Stop::Peer(PeerFault::Transport(e.to_string()));
         for i in 0..self.neighbours.len() {
             let j = self.neighbours[i];
             while link.recv_up(i, &mut self.inbox).map_err(tr)? {
                 let (h, m) = match self.codec.open_up(&self.inbox) {
                     Ok(v) => v,
                     Err(e) => {
-                        crate::protocol::note_ignored(
+                        formation_link::protocol::note_ignored(
                             &mut self.report.skipped,
                             &format!("up/{j}"),
                             &self.inbox,
@@ -278,12 +279,17 @@ impl Agent<'_> {
                 let (h, m) = match self.codec.open_force(&self.inbox) {
                     Ok(v) => v,
                     Err(e) => {
-                        crate::protocol::note_ignored(&mut self.report.skipped, "down", &self.inbox, &e);
+                        formation_link::protocol::note_ignored(
+                            &mut self.report.skipped,
+                            "down",
+                            &self.inbox,
+                            &e,
+                        );
                         continue;
                     }
                 };
                 let fault = |what: String| Stop::Peer(PeerFault::Protocol { role: Role::Coordinator, what });
-                if h.sender != crate::ids::COORDINATOR_ID || m.robot as usize != self.robot {
+                if h.sender != formation_link::ids::COORDINATOR_ID || m.robot as usize != self.robot {
                     return Err(fault(format!(
                         "a force command for robot {} from sender {}",
                         m.robot, h.sender

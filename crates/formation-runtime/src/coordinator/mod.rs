@@ -19,19 +19,19 @@ use formation_scenario::Scenario;
 use tracing::{debug, error, info, warn};
 
 use crate::agent::accept_seq;
-use crate::fault::PeerFault;
-use crate::ids::{Member, Peer, Role, TOOL_ID};
-use crate::output::{
+use crate::{RunSpec, EXIT_NUMERICAL, EXIT_OK, EXIT_PEER, EXIT_REFUSED, EXIT_TERMINATED};
+use formation_link::fault::PeerFault;
+use formation_link::ids::{Member, Peer, Role, TOOL_ID};
+use formation_link::protocol::agent_to_coordinator::{AgentReport, Hello, RecMsg, Status, RECORD_STATE_MAX};
+use formation_link::protocol::coordinator_to_agent::{Admitted, Control, DownMsg, ACK_EVERY};
+use formation_link::protocol::wire::{Codec, Sequence};
+use formation_link::protocol::{check_stage, note_ignored, StageKey, PROTOCOL_VERSION};
+use formation_link::transport::{CoordinatorLink, CoordinatorPlan, Evidence, Transport};
+use formation_link::wait::{Polled, WaitError, Waiter};
+use formation_runfiles::{
     ChoiceSummary, CoordinatorReport, HandshakeEntry, RunFailure, RunForm, RuntimeSummary, Summary,
     TrajectoryWriter,
 };
-use crate::protocol::agent_to_coordinator::{AgentReport, Hello, RecMsg, Status, RECORD_STATE_MAX};
-use crate::protocol::coordinator_to_agent::{Admitted, Control, DownMsg, ACK_EVERY};
-use crate::protocol::wire::{Codec, Sequence};
-use crate::protocol::{check_stage, note_ignored, StageKey, PROTOCOL_VERSION};
-use crate::transport::{CoordinatorLink, CoordinatorPlan, Evidence, Transport};
-use crate::wait::{Polled, WaitError, Waiter};
-use crate::{neighbours, RunSpec, EXIT_NUMERICAL, EXIT_OK, EXIT_PEER, EXIT_REFUSED, EXIT_TERMINATED};
 
 /// How often the coordinator drains the step records when nothing else wakes it (records do
 /// not notify).
@@ -85,7 +85,7 @@ pub fn run<T: Transport>(transport: &T, spec: &RunSpec, out: &Path) -> Result<u8
             return Ok(EXIT_REFUSED);
         }
     };
-    let nb = neighbours(&sc.problem);
+    let nb = sc.problem.formation.neighbours();
     let stages = method.has_coordinator();
     let plan = CoordinatorPlan {
         uplinks: stages,
@@ -251,9 +251,9 @@ struct Coordinator<'s, 'b> {
     /// Frames that did not open (forged, corrupted, another run's), dropped.
     ignored: u64,
     /// Real time: the periodic computation of Methods I and III.
-    model: Option<crate::realtime::control::CoordinatorModel>,
+    model: Option<formation_sampled::control::CoordinatorModel>,
     /// Real time: the coordinator's events (dead robots, stale uplinks).
-    rt_events: Vec<crate::realtime::control::Event>,
+    rt_events: Vec<formation_sampled::control::Event>,
     /// Real time: records of each robot the transport lost (sequence gaps).
     records_lost: Vec<u64>,
 }
@@ -265,7 +265,7 @@ impl<'s, 'b> Coordinator<'s, 'b> {
             spec,
             sc,
             me,
-            codec: Codec::new(spec.run.tag(), &spec.secret, crate::ids::COORDINATOR_ID, me.instance),
+            codec: Codec::new(spec.run.tag(), &spec.secret, formation_link::ids::COORDINATOR_ID, me.instance),
             waiter: Waiter::new(spec.wait, spec.termination.clone()),
             book: Book::new(sc, kin),
             acc: MetricsAccumulator::new(sc.sim.target_tolerance),
@@ -286,8 +286,8 @@ impl<'s, 'b> Coordinator<'s, 'b> {
             wait_max_s: 0.0,
             stage_count: 0,
             have: vec![false; n],
-            frame: Vec::with_capacity(crate::protocol::wire::MAX_FRAME),
-            inbox: Vec::with_capacity(crate::protocol::wire::MAX_FRAME),
+            frame: Vec::with_capacity(formation_link::protocol::wire::MAX_FRAME),
+            inbox: Vec::with_capacity(formation_link::protocol::wire::MAX_FRAME),
             ignored: 0,
             model: None,
             rt_events: Vec::new(),
@@ -334,7 +334,7 @@ impl<'s, 'b> Coordinator<'s, 'b> {
         for h in &hellos {
             info!(robot = h.robot, name = %h.name, pid = h.pid, instance = format!("{:016x}", h.instance), "agent admitted");
         }
-        crate::output::dir::ensure(out)?;
+        formation_runfiles::dir::ensure(out)?;
         if self.spec.clock == crate::realtime::ClockMode::Realtime {
             return self.run_realtime(link, method, kind, out, &hellos);
         }
@@ -614,7 +614,7 @@ impl<'s, 'b> Coordinator<'s, 'b> {
     /// The start that admits the agents of `hellos`, after telling the transport each one's
     /// pid ([`Link::learn_pid`]); lock-step and real-time runs start alike.
     ///
-    /// [`Link::learn_pid`]: crate::transport::Link::learn_pid
+    /// [`Link::learn_pid`]: formation_link::transport::Link::learn_pid
     fn admit(&self, link: &mut dyn CoordinatorLink, hellos: &[Hello]) -> Control {
         for h in hellos {
             link.learn_pid(Member { role: Role::Agent(h.robot), instance: h.instance }, h.pid);

@@ -2,7 +2,7 @@
 //! and sleeping until an absolute deadline (`clock_nanosleep` with `TIMER_ABSTIME`), so that a
 //! loop's instants never drift however long each iteration takes.
 
-use super::stats::LoopStats;
+use formation_sampled::stats::LoopStats;
 
 /// CLOCK_MONOTONIC now, ns.
 #[allow(unsafe_code)] // clock_gettime

@@ -13,7 +13,7 @@
 //! agent with the time from which the new target holds; every process retargets its copy of
 //! the field ([`retarget`]) from that time on, and the trajectory's target columns show it.
 //!
-//! [`Control::Steer`]: crate::protocol::coordinator_to_agent::Control::Steer
+//! [`Control::Steer`]: formation_link::protocol::coordinator_to_agent::Control::Steer
 
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
@@ -24,11 +24,11 @@ use formation_core::motion::Motion;
 use formation_core::problem::Problem;
 use formation_core::Vec2;
 
-use crate::ids::{RunId, TOOL_ID};
-use crate::protocol::agent_to_coordinator::Status;
-use crate::protocol::control::Request;
-use crate::protocol::wire::{Codec, WireError};
-use crate::secret::{RunSecret, SecretError};
+use formation_link::ids::{RunId, TOOL_ID};
+use formation_link::protocol::agent_to_coordinator::Status;
+use formation_link::protocol::control::Request;
+use formation_link::protocol::wire::{Codec, WireError};
+use formation_link::secret::{RunSecret, SecretError};
 
 /// How often the coordinator looks into the mailbox.
 pub const MAILBOX_EVERY: Duration = Duration::from_millis(50);
@@ -73,7 +73,7 @@ pub enum SteerError {
     Secret(#[from] SecretError),
     /// The secret file's name is no run id.
     #[error("{0}")]
-    RunId(#[from] crate::ids::RunIdError),
+    RunId(#[from] formation_link::ids::RunIdError),
     /// Writing the request failed.
     #[error("cannot write the request into {dir}: {source}")]
     Io {
@@ -154,7 +154,7 @@ pub fn send(run_dir: &Path, target: [f64; 2], wait: Duration) -> Result<RunId, S
     }
     let (run, secret) = run_secret(run_dir)?;
     let mut inst = [0u8; 8];
-    crate::secret::fill_random(&mut inst).map_err(|e| SteerError::Secret(SecretError::Random(e)))?;
+    formation_link::secret::fill_random(&mut inst).map_err(|e| SteerError::Secret(SecretError::Random(e)))?;
     let instance = u64::from_le_bytes(inst);
     let codec = Codec::new(run.tag(), &secret, TOOL_ID, instance);
     let mut frame = Vec::new();
@@ -226,7 +226,12 @@ impl Mailbox {
                     tracing::warn!(file = %path.display(), "refused a request: not a tool's, or replayed");
                 }
                 Err(e) => {
-                    crate::protocol::note_ignored(&mut self.refused, "a steer request file", &bytes, &e);
+                    formation_link::protocol::note_ignored(
+                        &mut self.refused,
+                        "a steer request file",
+                        &bytes,
+                        &e,
+                    );
                 }
             }
         }
@@ -250,7 +255,7 @@ mod tests {
         let secret = RunSecret::generate().unwrap();
         secret.write_file(&dir.path().join("steer-test.secret")).unwrap();
         let mut mb = Mailbox::create(dir.path()).unwrap();
-        let codec = Codec::new(run.tag(), &secret, crate::ids::COORDINATOR_ID, 1);
+        let codec = Codec::new(run.tag(), &secret, formation_link::ids::COORDINATOR_ID, 1);
         let d = dir.path().to_path_buf();
         let tool = std::thread::spawn(move || send(&d, [1.0, 2.0], Duration::from_secs(5)));
         let mut got = Vec::new();

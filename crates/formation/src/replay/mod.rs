@@ -14,7 +14,7 @@ mod world;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
-use formation_runtime::output::{read_trajectory, Summary, Trajectory};
+use formation_runfiles::{read_trajectory, Summary, Trajectory};
 use formation_scenario::Scenario;
 
 pub use world::{world_at, Keyframe, Shape, WorldState};
@@ -75,7 +75,7 @@ impl RunData {
     /// The failure time, when the run did not complete: the failing step's start, else the last
     /// row's time.
     pub fn failure_time(&self) -> Option<f64> {
-        use formation_runtime::output::RunStatus;
+        use formation_runfiles::RunStatus;
         if self.summary.status == RunStatus::Completed {
             return None;
         }
@@ -95,4 +95,4 @@ fn list(names: &[String]) -> String {
     s
 }
 
-pub use formation_runtime::output::write_atomically;
+pub use formation_runfiles::write_atomically;

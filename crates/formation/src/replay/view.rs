@@ -221,7 +221,7 @@ impl PageData {
 }
 
 /// The CSV's numbers, column-major, little-endian f64 bytes.
-fn columns(tr: &formation_runtime::output::Trajectory) -> Vec<u8> {
+fn columns(tr: &formation_runfiles::Trajectory) -> Vec<u8> {
     let mut out = Vec::with_capacity(8 * tr.t.len() * (3 + 5 * tr.names.len()));
     let mut put = |it: &mut dyn Iterator<Item = f64>| {
         for v in it {

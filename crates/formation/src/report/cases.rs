@@ -9,8 +9,8 @@ use anyhow::{Context, Result};
 use formation_core::method::MethodKind;
 use formation_core::sim::{Outcome, Simulation};
 
-use formation_runtime::output::Trajectory;
-use formation_runtime::progress::Progress;
+use crate::progress::Progress;
+use formation_runfiles::Trajectory;
 use formation_scenario::{Form, Scenario};
 
 /// The chapter 7 case studies, in order (case k is `CH7[k - 1]`).

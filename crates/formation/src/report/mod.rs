@@ -33,9 +33,9 @@ pub mod thesis;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant as Clock};
 
+use crate::progress::Progress;
 use anyhow::{bail, Context, Result};
 use formation_core::method::MethodKind;
-use formation_runtime::progress::Progress;
 
 use cases::{CaseRun, CH5, CH7, METHODS};
 use experiments::Experiments;

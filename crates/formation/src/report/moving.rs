@@ -471,7 +471,7 @@ pub fn render(md: &mut String, s: &Study, figs: &[super::gallery::Fig]) {
             r.ending(),
             m.target_first_reached_t.map_or("never".into(), |t| format!("t = {t:.3} s")),
             sci(m.formation_error_max),
-            formation_runtime::output::saturation_text(m).unwrap_or_else(|| "no limits".into())
+            formation_runfiles::saturation_text(m).unwrap_or_else(|| "no limits".into())
         );
     }
     let limited: Vec<&CaseRun> = s.wheeled.iter().filter(|r| r.name == WHEELED[1]).collect();

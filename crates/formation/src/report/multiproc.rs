@@ -9,7 +9,7 @@ use std::time::{Duration, Instant as Clock};
 use anyhow::{Context, Result};
 use formation_core::method::MethodKind;
 
-use formation_runtime::output::{read_trajectory, Trajectory};
+use formation_runfiles::{read_trajectory, Trajectory};
 
 /// Longest a launch may take before it is killed.
 pub const LAUNCH_TIMEOUT: Duration = Duration::from_secs(180);
@@ -122,7 +122,7 @@ pub fn rerun(exe: &Path, scenario: &Path, kind: MethodKind, single: &Trajectory,
             }
         }
     };
-    let wall_s = formation_runtime::output::Summary::read(dir).ok().map(|s| s.wall_time_s);
+    let wall_s = formation_runfiles::Summary::read(dir).ok().map(|s| s.wall_time_s);
     let diff = match status {
         None => Err(format!("killed after {} s", LAUNCH_TIMEOUT.as_secs())),
         Some(_) => read_trajectory(&dir.join("trajectory.csv"))

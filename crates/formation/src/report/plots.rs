@@ -10,7 +10,7 @@ use super::compare::ROUND_OFF;
 use super::sweeps::Sweep;
 use crate::figures::{error_figure, workspace_figure, workspace_figure_at};
 use formation_plot::{self as plot, LinePlot, Rgb, Series};
-use formation_runtime::output::Trajectory;
+use formation_runfiles::Trajectory;
 use formation_scenario::Scenario;
 
 /// Exact zeros of the formation error are drawn here on log axes (they would vanish).

@@ -23,22 +23,22 @@ use tracing::{error, info, warn};
 
 use self::rows::Rows;
 use super::{Coordinator, End};
-use crate::output::{
+use crate::realtime::clock::{now_ns, sleep_until, Schedule};
+use crate::realtime::steer::{retarget, Mailbox, MAILBOX_EVERY};
+use crate::{EXIT_NUMERICAL, EXIT_OK, EXIT_PEER, EXIT_TERMINATED};
+use formation_link::protocol::agent_to_coordinator::{Hello, LoopReport};
+use formation_link::protocol::control::Request;
+use formation_link::protocol::coordinator_to_agent::{Control, ForceFrame};
+use formation_link::transport::CoordinatorLink;
+use formation_runfiles::{
     CoordinatorReport, HandshakeEntry, LinkComm, RobotComm, RunFailure, RunForm, RuntimeSummary, Summary,
     TrajectoryWriter,
 };
-use crate::protocol::agent_to_coordinator::{Hello, LoopReport};
-use crate::protocol::control::Request;
-use crate::protocol::coordinator_to_agent::{Control, ForceFrame};
-use crate::realtime::clock::{now_ns, sleep_until, Schedule};
-use crate::realtime::control::{CoordinatorModel, Event, Plant, Start};
-use crate::realtime::resample::Track;
-use crate::realtime::sampled::{rest_bound, Dead, REST_SPEED};
-use crate::realtime::stats::LoopStats;
-use crate::realtime::steer::{retarget, Mailbox, MAILBOX_EVERY};
-use crate::realtime::{coordinator_entries, summary_of, Books};
-use crate::transport::CoordinatorLink;
-use crate::{EXIT_NUMERICAL, EXIT_OK, EXIT_PEER, EXIT_TERMINATED};
+use formation_sampled::control::{CoordinatorModel, Event, Plant, Start};
+use formation_sampled::resample::Track;
+use formation_sampled::sampled::{rest_bound, Dead, REST_SPEED};
+use formation_sampled::stats::LoopStats;
+use formation_sampled::{coordinator_entries, summary_of, Books};
 
 /// How far ahead of now the coordinator puts the epoch, so that every agent has read it
 /// before: 300 ms and 10 ms per robot.

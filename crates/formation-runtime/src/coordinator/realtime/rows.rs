@@ -21,10 +21,10 @@ use formation_core::{Instant, Vec2};
 use formation_scenario::Scenario;
 
 use super::Steered;
-use crate::output::TrajectoryWriter;
-use crate::realtime::resample::Track;
-use crate::realtime::sampled::output_grid;
 use crate::realtime::steer::retarget;
+use formation_runfiles::TrajectoryWriter;
+use formation_sampled::resample::Track;
+use formation_sampled::sampled::output_grid;
 
 /// How often the rows written so far reach the file.
 pub(super) const FLUSH_EVERY: Duration = Duration::from_millis(250);

@@ -6,13 +6,13 @@ use formation_core::method::Uplink;
 
 use super::super::{Coordinator, End};
 use crate::agent::realtime::accept_gap;
-use crate::fault::PeerFault;
-use crate::ids::Role;
-use crate::protocol::agent_to_coordinator::{LoopReport, Status};
-use crate::protocol::coordinator_to_agent::Control;
-use crate::realtime::network::Held;
-use crate::realtime::resample::{kinematics_of, Track};
-use crate::transport::CoordinatorLink;
+use formation_link::fault::PeerFault;
+use formation_link::ids::Role;
+use formation_link::protocol::agent_to_coordinator::{LoopReport, Status};
+use formation_link::protocol::coordinator_to_agent::Control;
+use formation_link::transport::CoordinatorLink;
+use formation_sampled::network::Held;
+use formation_sampled::resample::{kinematics_of, Track};
 
 impl Coordinator<'_, '_> {
     /// Every record that has arrived, into the robots' tracks.
@@ -31,7 +31,7 @@ impl Coordinator<'_, '_> {
             let (h, m) = match self.codec.open_record(&self.inbox) {
                 Ok(v) => v,
                 Err(e) => {
-                    crate::protocol::note_ignored(&mut self.ignored, "rec", &self.inbox, &e);
+                    formation_link::protocol::note_ignored(&mut self.ignored, "rec", &self.inbox, &e);
                     continue;
                 }
             };
@@ -71,7 +71,7 @@ impl Coordinator<'_, '_> {
                 let (h, m) = match self.codec.open_up(&self.inbox) {
                     Ok(v) => v,
                     Err(e) => {
-                        crate::protocol::note_ignored(&mut self.ignored, "up", &self.inbox, &e);
+                        formation_link::protocol::note_ignored(&mut self.ignored, "up", &self.inbox, &e);
                         continue;
                     }
                 };
@@ -112,7 +112,7 @@ impl Coordinator<'_, '_> {
             let (h, st) = match self.codec.open_status(&self.inbox) {
                 Ok(v) => v,
                 Err(e) => {
-                    crate::protocol::note_ignored(&mut self.ignored, "status", &self.inbox, &e);
+                    formation_link::protocol::note_ignored(&mut self.ignored, "status", &self.inbox, &e);
                     continue;
                 }
             };

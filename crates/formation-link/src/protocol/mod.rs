@@ -91,7 +91,7 @@ pub fn stage_index(step: u64, stage: u32, stages: usize) -> u64 {
 /// false: MAC, run tag or layout) and logs it with the channel and the sender it claims: the
 /// first ten, then at every power of two, so a flood of forged frames cannot fill the log. Such
 /// a frame cannot be told apart from an intruder's, so it is never blamed on the channel's owner.
-pub(crate) fn note_ignored(count: &mut u64, channel: &str, frame: &[u8], e: &wire::WireError) {
+pub fn note_ignored(count: &mut u64, channel: &str, frame: &[u8], e: &wire::WireError) {
     *count += 1;
     if *count <= 10 || count.is_power_of_two() {
         let claimed = match wire::claimed_sender(frame) {

@@ -82,11 +82,7 @@ pub fn append_private(path: &Path) -> Result<File> {
 fn refuse_special(path: &Path) -> Result<()> {
     match std::fs::metadata(path) {
         Ok(m) if !m.is_file() => {
-            bail!(
-                "{} exists and is {}, not a regular file: remove it",
-                path.display(),
-                crate::output::kind_of(&m)
-            )
+            bail!("{} exists and is {}, not a regular file: remove it", path.display(), crate::kind_of(&m))
         }
         _ => Ok(()),
     }
@@ -97,7 +93,7 @@ fn refuse_special(path: &Path) -> Result<()> {
 pub fn ensure(dir: &Path) -> Result<()> {
     match std::fs::metadata(dir) {
         Ok(m) if m.is_dir() => return Ok(()),
-        Ok(m) => bail!("{} exists and is {}, not a folder", dir.display(), crate::output::kind_of(&m)),
+        Ok(m) => bail!("{} exists and is {}, not a folder", dir.display(), crate::kind_of(&m)),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
         Err(e) => return Err(e).with_context(|| format!("cannot read {}", dir.display())),
     }

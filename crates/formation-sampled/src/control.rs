@@ -330,7 +330,7 @@ impl Controller {
         let p = &sc.problem;
         let me = Endpoint::Robot(robot);
         let neighbours =
-            if kind == MethodKind::Penalty { crate::neighbours(p)[robot].clone() } else { vec![] };
+            if kind == MethodKind::Penalty { p.formation.neighbours()[robot].clone() } else { vec![] };
         let up_slots = neighbours
             .iter()
             .map(|&j| {

@@ -1,4 +1,5 @@
-//! The open-file limit: a shared-memory transport keeps several file descriptors per connected
+//! What a transport asks of its host: free space on a file system (shared memory), and the
+//! open-file limit. A shared-memory transport keeps several file descriptors per connected
 //! peer (memory segments, the zero-copy connection, the event socket, service files), so a
 //! coordinator connected to 100 agents needs several hundred. Every role raises its soft
 //! `RLIMIT_NOFILE` to the hard limit at start and says clearly when even that is too low.
@@ -42,4 +43,18 @@ pub fn ensure_nofile(role: &str, needed: u64) -> Result<(), String> {
             Ok(())
         }
     }
+}
+
+/// Free bytes of the file system holding `path`, for an unprivileged writer; `None` if it
+/// cannot be asked.
+#[allow(unsafe_code)] // statvfs
+pub fn free_bytes(path: &std::path::Path) -> Option<u64> {
+    use std::os::unix::ffi::OsStrExt;
+    let c = std::ffi::CString::new(path.as_os_str().as_bytes()).ok()?;
+    // SAFETY: statvfs only writes into the struct we own; the path is a valid C string.
+    let mut s: libc::statvfs = unsafe { std::mem::zeroed() };
+    if unsafe { libc::statvfs(c.as_ptr(), &mut s) } != 0 {
+        return None;
+    }
+    Some(s.f_bavail as u64 * s.f_frsize as u64)
 }

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use formation_core::method::RobotKinematics;
 use formation_core::Vec2;
-use formation_runtime::output::{read_trajectory, TrajectoryWriter};
+use formation_runfiles::{read_trajectory, TrajectoryWriter};
 
 fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     let p = dir.join(name);

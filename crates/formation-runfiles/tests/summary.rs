@@ -5,7 +5,7 @@ use std::time::Duration;
 
 use formation_core::method::MethodKind;
 use formation_core::sim::Simulation;
-use formation_runtime::output::{ChoiceSummary, RunForm, RunStatus, Summary};
+use formation_runfiles::{ChoiceSummary, RunForm, RunStatus, Summary};
 use formation_scenario::{Form, Scenario};
 
 fn config(name: &str) -> std::path::PathBuf {

@@ -197,7 +197,7 @@ pub struct RuntimeSummary {
     /// The coordinator's counts.
     pub coordinator: CoordinatorReport,
     /// Each agent's report (None for an agent that never reported).
-    pub agents: Vec<Option<crate::protocol::agent_to_coordinator::AgentReport>>,
+    pub agents: Vec<Option<formation_link::protocol::agent_to_coordinator::AgentReport>>,
     /// The agents accepted.
     pub handshake: Vec<HandshakeEntry>,
 }

@@ -4,7 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::output::{Percentiles, RobotComm};
+use formation_link::comm::{Percentiles, RobotComm};
 
 /// Bins per decade of [`LogHistogram`].
 const PER_DECADE: usize = 64;

@@ -1,14 +1,18 @@
-//! Run outputs: `trajectory.csv` (written here, read back by [`read_trajectory`]), `summary.json`
-//! ([`Summary`]), and the output folder's name.
+//! The files of a run, read and written without the process code: `trajectory.csv` (written
+//! by [`TrajectoryWriter`], read back by [`read_trajectory`]), `summary.json` ([`Summary`]),
+//! the run folder ([`dir`]: created private, claimed by one run at a time), outputs the user
+//! names ([`write_atomically`]), and the check that a trajectory fits ([`space`]). `formation
+//! run`, the runtime's coordinator and launcher, the replay page, the figures and the report
+//! all read and write runs through this crate.
 
 mod atomic;
-mod comm;
 pub mod dir;
 mod read;
+pub mod space;
 mod summary;
 
 pub use atomic::{kind_of, output_target, write_atomically};
-pub use comm::{CommEvent, CommSummary, LinkComm, Percentiles, RobotComm, EVENTS_KEPT};
+pub use formation_link::comm::{CommEvent, CommSummary, LinkComm, Percentiles, RobotComm, EVENTS_KEPT};
 pub use read::{read_trajectory, Trajectory};
 pub use summary::{
     saturation_text, ChoiceSummary, CoordinatorReport, HandshakeEntry, IndependentSummary, Parameters,
@@ -69,7 +73,7 @@ pub fn prepare_run_dir(
 ) -> Result<dir::RunDir> {
     let claimed = dir::claim(dir, run, existing)?;
     let steps = sc.sim.grid(&sc.problem.kinks()).planned_steps() as u64;
-    crate::space::check_output_space(dir, steps, sc.problem.n())?;
+    space::check_output_space(dir, steps, sc.problem.n())?;
     Ok(claimed)
 }
 

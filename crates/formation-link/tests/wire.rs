@@ -3,17 +3,17 @@
 //! panics one either, every valid frame of every kind round-trips bit for bit, and every
 //! single-byte change or truncation of a valid frame is rejected.
 
-use formation_runtime::fault::PeerFault;
-use formation_runtime::ids::Role;
-use formation_runtime::protocol::agent_to_agent::UpMsg;
-use formation_runtime::protocol::agent_to_coordinator::{AgentReport, Hello, RecMsg, Status};
-use formation_runtime::protocol::control::Request;
-use formation_runtime::protocol::coordinator_to_agent::{Admitted, Control, DownMsg};
-use formation_runtime::protocol::wire::{
+use formation_link::fault::PeerFault;
+use formation_link::ids::Role;
+use formation_link::protocol::agent_to_agent::UpMsg;
+use formation_link::protocol::agent_to_coordinator::{AgentReport, Hello, RecMsg, Status};
+use formation_link::protocol::control::Request;
+use formation_link::protocol::coordinator_to_agent::{Admitted, Control, DownMsg};
+use formation_link::protocol::wire::{
     Codec, WireError, HEADER_LEN, MAC_LEN, MAGIC, MAX_BLOB, MAX_FRAME, WIRE_VERSION,
 };
-use formation_runtime::secret::RunSecret;
-use formation_runtime::transport::Evidence;
+use formation_link::secret::RunSecret;
+use formation_link::transport::Evidence;
 use proptest::prelude::*;
 
 const TAG: u64 = 0x005e_ed0f_5eed;

@@ -1,20 +1,8 @@
-//! Free space on a file system, and the check that a run's trajectory fits before it starts.
+//! The check that a run's trajectory fits on its file system before it starts.
 
 use std::path::Path;
 
-/// Free bytes of the file system holding `path`, for an unprivileged writer; `None` if it
-/// cannot be asked.
-#[allow(unsafe_code)] // statvfs
-pub fn free_bytes(path: &Path) -> Option<u64> {
-    use std::os::unix::ffi::OsStrExt;
-    let c = std::ffi::CString::new(path.as_os_str().as_bytes()).ok()?;
-    // SAFETY: statvfs only writes into the struct we own; the path is a valid C string.
-    let mut s: libc::statvfs = unsafe { std::mem::zeroed() };
-    if unsafe { libc::statvfs(c.as_ptr(), &mut s) } != 0 {
-        return None;
-    }
-    Some(s.f_bavail as u64 * s.f_frsize as u64)
-}
+use formation_link::host::free_bytes;
 
 /// Bytes of trajectory.csv for `steps` steps of a team of `n` at most: a row per step and the
 /// initial one, each cell at most 24 characters and a separator (shortest round-trip floats),

@@ -89,10 +89,14 @@ impl RunId {
         &self.0
     }
 
-    /// The tag every message of this run carries: 64-bit FNV-1a of the id. It keeps runs apart;
+    /// The tag every message of this run carries: SipHash-1-3 of the id under a fixed zero key
+    /// (the same in every process; `siphasher` is the frames' MAC already). It keeps runs apart;
     /// it authenticates nothing (see [`crate::secret`] for that).
     pub fn tag(&self) -> u64 {
-        formation_scenario::fnv1a(self.0.as_bytes())
+        use std::hash::Hasher;
+        let mut h = siphasher::sip::SipHasher13::new_with_keys(0, 0);
+        h.write(self.0.as_bytes());
+        h.finish()
     }
 }
 

@@ -23,7 +23,7 @@ use super::control::{Controller, CoordinatorModel, Event, ForceMsg, Start};
 use super::network::Held;
 use super::robot::{RobotLoop, Tick};
 use super::{comm_summary, Books};
-use crate::output::CommSummary;
+use formation_link::comm::CommSummary;
 
 /// What a sampled run produced.
 #[derive(Debug, Clone)]

@@ -5,9 +5,9 @@
 use std::hint::black_box;
 use std::time::Instant;
 
-use formation_runtime::protocol::agent_to_agent::UpMsg;
-use formation_runtime::protocol::wire::Codec;
-use formation_runtime::secret::RunSecret;
+use formation_link::protocol::agent_to_agent::UpMsg;
+use formation_link::protocol::wire::Codec;
+use formation_link::secret::RunSecret;
 
 fn main() {
     let codec = Codec::new(0x1234_5678_9abc_def0, &RunSecret::from_bytes([3; 32]), 1, 42);

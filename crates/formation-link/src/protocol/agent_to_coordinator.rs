@@ -106,11 +106,11 @@ pub struct LoopReport {
     /// Its exchanges.
     pub report: AgentReport,
     /// Its control loop.
-    pub robot: crate::output::RobotComm,
+    pub robot: crate::comm::RobotComm,
     /// Its incoming links.
-    pub links: Vec<crate::output::LinkComm>,
+    pub links: Vec<crate::comm::LinkComm>,
     /// Its first events (as many as fit in a frame).
-    pub events: Vec<crate::output::CommEvent>,
+    pub events: Vec<crate::comm::CommEvent>,
     /// How many events it had.
     pub events_total: usize,
 }
