@@ -38,10 +38,16 @@ fn code_lines_with<'a>(text: &'a str, needle: &str) -> Vec<&'a str> {
 
 #[test]
 fn exit_statuses_are_one_set_of_constants() {
-    let main = read(&repo().join("crates/formation/src/main.rs"));
-    for l in code_lines_with(&main, "ExitCode::from(") {
-        let arg = l.split("ExitCode::from(").nth(1).unwrap_or_default();
-        assert!(!arg.starts_with(|c: char| c.is_ascii_digit()), "a bare exit status in main.rs: {l}");
+    // The command line: main.rs dispatches, cli/ holds each command.
+    for f in rust_files(&repo().join("crates/formation/src")) {
+        for l in code_lines_with(&read(&f), "ExitCode::from(") {
+            let arg = l.split("ExitCode::from(").nth(1).unwrap_or_default();
+            assert!(
+                !arg.starts_with(|c: char| c.is_ascii_digit()),
+                "a bare exit status in {}: {l}",
+                f.display()
+            );
+        }
     }
     let mut defined = Vec::new();
     for f in rust_files(&repo().join("crates")) {
@@ -101,6 +107,7 @@ fn no_crate_but_the_transports_knows_iceoryx2() {
         "crates/formation-ipc/",
         "crates/formation-bench/",
         "crates/formation/src/main.rs",
+        "crates/formation/src/cli/transport.rs", // `--transport iceoryx2`, the one module naming transports
         "crates/formation/src/report/markdown.rs", // the report says what it measured over
     ];
     let mut found = Vec::new();
@@ -115,8 +122,9 @@ fn no_crate_but_the_transports_knows_iceoryx2() {
     }
     assert!(found.is_empty(), "iceoryx2 named in {found:#?}");
     // And the binary uses the transport only through formation-ipc.
-    let main = read(&repo().join("crates/formation/src/main.rs"));
-    assert!(code_lines_with(&main, "use iceoryx2").is_empty());
+    for f in rust_files(&repo().join("crates/formation/src")) {
+        assert!(code_lines_with(&read(&f), "use iceoryx2").is_empty(), "{}", f.display());
+    }
 }
 
 #[test]

@@ -1,5 +1,6 @@
 //! `formation launch`: starts the coordinator and one agent per robot in a process group of
-//! their own, hands each the run's secret on its standard input, waits on every child, forwards
+//! their own, hands each its [`RoleSpec`] (the run's options, folder, secret and transport, see
+//! [`crate::role`]) on its standard input, waits on every child, forwards
 //! SIGINT/SIGTERM, and exits with the run's status. Children get `PR_SET_PDEATHSIG`, so even a
 //! launcher killed with SIGKILL leaves no orphan behind. Whatever process dies, the run folder
 //! ends with a `summary.json` (written here when the coordinator could not) and a
@@ -16,60 +17,51 @@ use formation_core::method::{MethodKind, RobotKinematics};
 use formation_core::metrics::MetricsAccumulator;
 use formation_core::sim::{Outcome, Probe};
 use formation_core::{Instant, Vec2};
-use formation_scenario::{Overrides, Scenario};
-
-use crate::{EXIT_ERROR, EXIT_NUMERICAL, EXIT_OK, EXIT_PEER, EXIT_REFUSED, EXIT_TERMINATED};
 use formation_link::ids::{Role, RunId};
 use formation_link::secret::RunSecret;
 use formation_link::transport::{CoordinatorPlan, Transport};
-use formation_link::wait::{Termination, WaitStrategy};
+use formation_link::wait::Termination;
 use formation_runfiles::{read_trajectory, RunFailure, RunForm, Summary};
+use formation_scenario::Scenario;
+
+use crate::{RoleSpec, SharedOptions};
+use crate::{EXIT_ERROR, EXIT_NUMERICAL, EXIT_OK, EXIT_PEER, EXIT_REFUSED, EXIT_TERMINATED};
 
 /// What `formation launch` was asked to do.
 #[derive(Debug, Clone)]
 pub struct LaunchOptions {
-    /// Scenario file.
-    pub scenario: PathBuf,
-    /// `--dt`, `--t-final`, `--integrator`.
-    pub overrides: Overrides,
-    /// Method (else the scenario's).
-    pub method: Option<MethodKind>,
+    /// What every process of the run is told (handed to each child in its [`RoleSpec`]).
+    pub shared: SharedOptions,
     /// Output folder (else `runs/<run id>/`).
     pub out: Option<PathBuf>,
     /// Run id (else a fresh one).
     pub run: Option<RunId>,
-    /// Wait strategy of every process.
-    pub wait: WaitStrategy,
-    /// Longest wait for one peer.
-    pub timeout: Duration,
     /// No progress lines.
     pub quiet: bool,
     /// The `formation` executable to start (default: this one).
     pub exe: Option<PathBuf>,
-    /// Lock-step (default) or real time.
-    pub clock: crate::realtime::ClockMode,
-    /// Where each process runs and what it is told beyond the common options (default: all
-    /// here, nothing more).
+    /// Where each process runs and what its transport is told (default: all here, the
+    /// transport's defaults).
     pub placement: Placement,
     /// What to do when the output folder holds an earlier run's results.
     pub existing: formation_runfiles::dir::Existing,
 }
 
-/// Where the processes of a run run (`formation launch --hosts`), and the arguments a
-/// transport adds per role (its endpoints and keys).
+/// Where the processes of a run run (`formation launch --hosts`), and the options a transport
+/// gives each role (its endpoints and keys, in the transport's own format).
 ///
 /// A process with a prefix is started as `<prefix…> <exe> <role> …` (e.g. `ssh robot3` or
-/// `ip netns exec robot3`): it logs to its standard error (`--log-stderr`), which the launcher
-/// appends to its log file in the local run folder, so every log is here whatever the host.
-/// The scenario path, `--out` and the executable are passed as they are: on another host they
-/// must name the same files there (the coordinator writes trajectory.csv and summary.json into
-/// `--out` on its own host).
+/// `ip netns exec robot3`): it logs to its standard error, which the launcher appends to its
+/// log file in the local run folder, so every log is here whatever the host. The scenario path,
+/// `--out` and the executable are passed as they are: on another host they must name the same
+/// files there (the coordinator writes trajectory.csv and summary.json into `--out` on its own
+/// host).
 #[derive(Debug, Clone, Default)]
 pub struct Placement {
-    /// Extra arguments of the coordinator.
-    pub coordinator_args: Vec<String>,
-    /// Extra arguments of every agent.
-    pub agent_args: Vec<String>,
+    /// The transport's options for the coordinator.
+    pub coordinator_options: serde_json::Value,
+    /// The transport's options for every agent.
+    pub agent_options: serde_json::Value,
     /// The command prefix that reaches the coordinator's host (empty: this host).
     pub coordinator_prefix: Vec<String>,
     /// Per robot, the prefix that reaches its host (missing or empty: this host).
@@ -101,28 +93,41 @@ fn describe(s: &ExitStatus) -> String {
     }
 }
 
-/// Starts one child in process group `pgid` (0: a new group led by the child), with the secret
-/// on its standard input and its standard error into `log`; behind `prefix` when not empty.
+/// Starts one child in process group `pgid` (0: a new group led by the child), with its spec on
+/// its standard input and its standard error into `log`; behind `prefix` when not empty.
 #[allow(unsafe_code)] // setpgid and prctl between fork and exec
 fn spawn(
     prefix: &[String],
     exe: &Path,
     label: &str,
-    args: &[String],
+    spec: &RoleSpec,
     log: &Path,
     pgid: i32,
-    secret: &RunSecret,
 ) -> Result<Child> {
     let stderr = formation_runfiles::dir::append_private(log)?;
+    // The run and the robot stay on the command line so that `ps` tells the processes apart;
+    // everything else is in the spec.
+    let mut args = vec![
+        match spec.role {
+            Role::Coordinator => "coordinator".to_string(),
+            Role::Agent(_) => "agent".to_string(),
+        },
+        "--run".into(),
+        spec.run.as_str().to_string(),
+    ];
+    if let Role::Agent(k) = spec.role {
+        args.extend(["--robot".into(), k.to_string()]);
+    }
+    args.push("--spec-stdin".into());
     let mut cmd = match prefix.split_first() {
         Some((first, rest)) => {
             let mut c = Command::new(first);
-            c.args(rest).arg(exe).args(args).arg("--log-stderr");
+            c.args(rest).arg(exe).args(&args);
             c
         }
         None => {
             let mut c = Command::new(exe);
-            c.args(args);
+            c.args(&args);
             c
         }
     };
@@ -146,7 +151,7 @@ fn spawn(
     let mut child = cmd.spawn().with_context(|| format!("cannot start the {label} ({})", exe.display()))?;
     if let Some(mut stdin) = child.stdin.take() {
         // A child that died at once closes the pipe: it is reaped and reported like any other.
-        let _ = writeln!(stdin, "{}", secret.to_hex());
+        let _ = stdin.write_all(spec.to_line().as_bytes());
     }
     Ok(child)
 }
@@ -179,8 +184,9 @@ pub fn launch<T: Transport>(
     opts: &LaunchOptions,
     termination: &Termination,
 ) -> Result<Launched> {
-    let sc = Scenario::load_with(&opts.scenario, &opts.overrides)?;
-    let kind = opts.method.unwrap_or(sc.default_method);
+    let shared = &opts.shared;
+    let sc = Scenario::load_with(&shared.scenario, &shared.overrides)?;
+    let kind = shared.method.unwrap_or(sc.default_method);
     sc.check_method(kind)?;
     let n = sc.problem.n();
     let plan = coordinator_plan(&sc, kind)?;
@@ -201,7 +207,7 @@ pub fn launch<T: Transport>(
     let _id_claim = transport.claim(&run)?;
     let _dir_claim = formation_runfiles::prepare_run_dir(&out, run.as_str(), &sc, opts.existing)?;
     let secret = RunSecret::generate()?;
-    let realtime = opts.clock == crate::realtime::ClockMode::Realtime;
+    let realtime = shared.clock == crate::realtime::ClockMode::Realtime;
     // A real-time run can be steered from outside (`formation steer`): the secret stays in the
     // private run folder, readable by its owner only, while the run lasts.
     let secret_file = out.join(format!("{run}.secret"));
@@ -213,59 +219,34 @@ pub fn launch<T: Transport>(
         Some(e) => e.clone(),
         None => std::env::current_exe().context("cannot find the formation executable")?,
     };
-    let scenario = opts.scenario.display().to_string();
-    let mut common = vec![
-        "--run".to_string(),
-        run.as_str().to_string(),
-        "--transport".into(),
-        transport.name().into(),
-        "--wait".into(),
-        opts.wait.to_string(),
-        "--timeout".into(),
-        format!("{}", opts.timeout.as_secs_f64()),
-        "--method".into(),
-        kind.name().into(),
-        "--secret-stdin".into(),
-    ];
-    if realtime {
-        common.extend(["--clock".into(), "realtime".into()]);
-    }
-    if let Some(dt) = opts.overrides.dt {
-        common.extend(["--dt".into(), format!("{dt:e}")]);
-    }
-    if let Some(t) = opts.overrides.t_final {
-        common.extend(["--t-final".into(), format!("{t:e}")]);
-    }
-    if let Some(i) = &opts.overrides.integrator {
-        common.extend(["--integrator".into(), i.clone()]);
-    }
+    // Every child's spec: the shared options with the method resolved, its role and folder.
+    let spec = |role: Role, transport_options: &serde_json::Value, remote: bool| RoleSpec {
+        version: crate::role::ROLE_SPEC_VERSION,
+        run: run.clone(),
+        role,
+        options: SharedOptions { method: Some(kind), ..shared.clone() },
+        secret: secret.clone(),
+        dir: out.clone(),
+        log_stderr: remote,
+        transport: transport.name().to_string(),
+        transport_options: transport_options.clone(),
+    };
     let mut procs: Vec<Proc> = Vec::new();
     let mut pgid: i32 = 0;
     let started = (|| -> Result<()> {
         let pl = &opts.placement;
-        let mut args = vec!["coordinator".to_string()];
-        args.extend(common.clone());
-        args.extend(pl.coordinator_args.iter().cloned());
-        args.extend(["--out".into(), out.display().to_string(), scenario.clone()]);
+        let remote = !pl.coordinator_prefix.is_empty();
         let log = out.join("coordinator.log");
-        let child = spawn(&pl.coordinator_prefix, &exe, "coordinator", &args, &log, 0, &secret)?;
+        let s = spec(Role::Coordinator, &pl.coordinator_options, remote);
+        let child = spawn(&pl.coordinator_prefix, &exe, "coordinator", &s, &log, 0)?;
         pgid = child.id() as i32;
         procs.push(Proc { label: "coordinator".into(), child, status: None });
         for k in 0..n {
-            let mut args = vec!["agent".to_string()];
-            args.extend(common.clone());
-            args.extend(pl.agent_args.iter().cloned());
-            args.extend([
-                "--robot".into(),
-                k.to_string(),
-                "--log-dir".into(),
-                out.display().to_string(),
-                scenario.clone(),
-            ]);
             let label = format!("agent {k} ({})", sc.names[k]);
             let log = out.join(format!("agent-{k}.log"));
             let prefix = pl.agent_prefixes.get(k).map_or(&[][..], Vec::as_slice);
-            let child = spawn(prefix, &exe, &label, &args, &log, pgid, &secret)?;
+            let s = spec(Role::Agent(k as u32), &pl.agent_options, !prefix.is_empty());
+            let child = spawn(prefix, &exe, &label, &s, &log, pgid)?;
             procs.push(Proc { label, child, status: None });
         }
         Ok(())
@@ -357,7 +338,7 @@ pub fn launch<T: Transport>(
     let coordinator = procs[0].status;
     let culprit = first_failed.filter(|&i| i > 0).and_then(|i| Some((i - 1, procs[i].status?)));
     let ended = Ended { coordinator, culprit, interrupted };
-    let status = settle(&sc, kind, &run, &out, &ended, opts.timeout)?;
+    let status = settle(&sc, kind, &run, &out, &ended, shared.timeout)?;
     let status = if status == EXIT_OK && procs.iter().any(|p| p.status.is_some_and(|s| !s.success())) {
         EXIT_PEER
     } else {

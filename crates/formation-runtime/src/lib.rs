@@ -19,6 +19,9 @@ pub mod coordinator;
 pub mod launch;
 pub mod logging;
 pub mod realtime;
+pub mod role;
+
+pub use role::RoleSpec;
 
 use std::path::PathBuf;
 use std::time::Duration;
@@ -51,11 +54,12 @@ pub const DEFAULT_TIMEOUT: Duration = Duration::from_secs(10);
 /// that judges who is stuck, so agents give it the time to say so before they blame it.
 pub const COORDINATOR_GRACE: Duration = Duration::from_secs(1);
 
-/// What every process of a run is told.
-#[derive(Debug, Clone)]
-pub struct RunSpec {
-    /// The run's id (channel names and files carry it).
-    pub run: RunId,
+/// The options every process of a run shares: set once by `formation launch` (or by a
+/// hand-started process's flags) and handed to each child in its [`RoleSpec`], so that an option
+/// of a run is one field here rather than a flag the launcher writes and the child parses back.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SharedOptions {
     /// The scenario file (every process loads it; the handshake compares hashes).
     pub scenario: PathBuf,
     /// Command-line values replacing the file's (`--dt`, `--t-final`, `--integrator`).
@@ -66,10 +70,20 @@ pub struct RunSpec {
     pub wait: WaitStrategy,
     /// Longest wait for one peer's message before it is declared stuck.
     pub timeout: Duration,
+    /// Lock-step (every stage a rendezvous) or real time (every robot on CLOCK_MONOTONIC).
+    pub clock: realtime::ClockMode,
+}
+
+/// What every process of a run is told: the shared options, the run's id and secret, and its own
+/// signal flag.
+#[derive(Debug, Clone)]
+pub struct RunSpec {
+    /// The run's id (channel names and files carry it).
+    pub run: RunId,
+    /// What every process of the run shares.
+    pub options: SharedOptions,
     /// The run's secret (authenticates every frame).
     pub secret: RunSecret,
     /// SIGINT / SIGTERM.
     pub termination: Termination,
-    /// Lock-step (every stage a rendezvous) or real time (every robot on CLOCK_MONOTONIC).
-    pub clock: realtime::ClockMode,
 }

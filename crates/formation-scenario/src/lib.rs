@@ -123,7 +123,8 @@ pub fn fnv1a(bytes: &[u8]) -> u64 {
 /// Command-line values that replace the file's before validation (`--dt`, `--t-final`,
 /// `--integrator` of `run` and `launch`): one path for every command, so an override is checked
 /// by the same rules as the file and named in the message as the option it came from.
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Overrides {
     /// `time.dt`.
     pub dt: Option<f64>,

@@ -29,7 +29,8 @@ use formation_link::ids::Role;
 pub const DEFAULT_LEASE: Duration = Duration::from_secs(1);
 
 /// The certificate authority, certificate and key of a process (PEM files).
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct TlsFiles {
     /// The CA every peer's certificate must be signed by.
     pub ca: PathBuf,
@@ -39,8 +40,10 @@ pub struct TlsFiles {
     pub key: PathBuf,
 }
 
-/// How a process reaches the others over Zenoh.
-#[derive(Debug, Clone, Default, PartialEq, Eq)]
+/// How a process reaches the others over Zenoh (what a launcher hands each child as its
+/// transport's options).
+#[derive(Debug, Clone, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ZenohOptions {
     /// A Zenoh JSON5 configuration file (applied over the defaults, under the flags).
     pub config_file: Option<PathBuf>,

@@ -13,7 +13,7 @@
 //! ```
 //!
 //! ```no_run
-//! use crate::progress::Progress;
+//! use formation::progress::Progress;
 //! // `formation study`, one case after another:
 //! for (k, case) in ["a", "b"].iter().enumerate() {
 //!     let mut p = Progress::new(format!("case {}/2 {case}", k + 1), 10.0, false);

@@ -67,14 +67,14 @@ impl From<PeerFault> for Stop {
 
 /// Runs robot `robot` of the run over `transport`; returns the process exit status.
 pub fn run<T: Transport>(transport: &T, spec: &RunSpec, robot: usize) -> Result<u8> {
-    let sc = match Scenario::load_with(&spec.scenario, &spec.overrides) {
+    let sc = match Scenario::load_with(&spec.options.scenario, &spec.options.overrides) {
         Ok(s) => s,
         Err(e) => {
             error!("{e}");
             return Ok(EXIT_REFUSED);
         }
     };
-    let kind = spec.method.unwrap_or(sc.default_method);
+    let kind = spec.options.method.unwrap_or(sc.default_method);
     let n = sc.problem.n();
     if robot >= n {
         error!("robot {robot} does not exist: {} has {n} robots (0 … {})", sc.path.display(), n - 1);
@@ -169,7 +169,7 @@ impl<'a> Agent<'a> {
             robot,
             me,
             codec: Codec::new(spec.run.tag(), &spec.secret, robot as u32, me.instance),
-            waiter: Waiter::new(spec.wait, spec.termination.clone()),
+            waiter: Waiter::new(spec.options.wait, spec.termination.clone()),
             local,
             up: vec![Uplink::default(); n],
             neighbour_peers: neighbours.iter().map(|&j| Peer::any(Role::Agent(j))).collect(),
@@ -194,7 +194,7 @@ impl<'a> Agent<'a> {
     /// The coordinator's deadline: it judges the others, so it gets a grace beyond the timeout
     /// (see [`crate::COORDINATOR_GRACE`]).
     fn coordinator_deadline(&self) -> Clock {
-        Clock::now() + self.spec.timeout + crate::COORDINATOR_GRACE
+        Clock::now() + self.spec.options.timeout + crate::COORDINATOR_GRACE
     }
 
     fn send_status(&mut self, link: &mut dyn AgentLink, s: &Status) -> Result<(), Stop> {
@@ -214,7 +214,7 @@ impl<'a> Agent<'a> {
             scenario_hash: sc.hash,
             method: method.to_string(),
         });
-        let prepared = match self.spec.clock {
+        let prepared = match self.spec.options.clock {
             crate::realtime::ClockMode::Realtime => match self.prepare_realtime(sc) {
                 Ok(robot) => Some(robot),
                 Err(e) => {
@@ -337,7 +337,7 @@ impl<'a> Agent<'a> {
     /// Sends the hello every [`HELLO_EVERY`] until the coordinator starts the run (admitting
     /// this process) or refuses it.
     fn handshake(&mut self, link: &mut dyn AgentLink, hello: &Status) -> Result<(), Stop> {
-        let deadline = Clock::now() + self.spec.timeout.max(Duration::from_secs(30));
+        let deadline = Clock::now() + self.spec.options.timeout.max(Duration::from_secs(30));
         let mut next_hello = Clock::now();
         loop {
             if self.spec.termination.requested() {
@@ -389,7 +389,7 @@ impl<'a> Agent<'a> {
             if Clock::now() >= deadline {
                 return Err(Stop::Peer(PeerFault::Stuck {
                     role: Role::Coordinator,
-                    silent: self.spec.timeout.max(Duration::from_secs(30)),
+                    silent: self.spec.options.timeout.max(Duration::from_secs(30)),
                 }));
             }
             // Wait for the coordinator's answer (a control frame wakes this), at most until the
@@ -422,9 +422,9 @@ impl<'a> Agent<'a> {
                         silent: since.elapsed(),
                     }));
                 }
-                self.waiter
-                    .checkpoint(link, &coordinator)
-                    .map_err(|e| Stop::from_wait::<Stop>(e.lift(), &coordinator, self.spec.timeout))?;
+                self.waiter.checkpoint(link, &coordinator).map_err(|e| {
+                    Stop::from_wait::<Stop>(e.lift(), &coordinator, self.spec.options.timeout)
+                })?;
                 link.wait(deadline.min(Clock::now() + self.waiter.check_interval()))
                     .map_err(|e| PeerFault::Transport(e.to_string()))?;
             }
@@ -483,7 +483,7 @@ impl<'a> Agent<'a> {
             debug!(step, t = t1, "step done");
             self.waiter
                 .checkpoint(link, &self.awaited)
-                .map_err(|e| Stop::from_wait::<Stop>(e.lift(), &self.awaited, self.spec.timeout))?;
+                .map_err(|e| Stop::from_wait::<Stop>(e.lift(), &self.awaited, self.spec.options.timeout))?;
         }
         self.report.wall_s = start.elapsed().as_secs_f64();
         Ok(())
@@ -568,12 +568,12 @@ impl<'a> Agent<'a> {
                     .map_err(|e| fault(format!("a downlink that {e}")))?;
                 return Ok(Polled::Ready(m));
             });
-            let m = got.map_err(|e| Stop::from_wait(e, &coordinator, self.spec.timeout))?;
+            let m = got.map_err(|e| Stop::from_wait(e, &coordinator, self.spec.options.timeout))?;
             down = Downlink { a: m.a, b: m.b };
             self.report.received += 1;
         } else if !self.neighbours.is_empty() {
             self.have.iter_mut().for_each(|h| *h = false);
-            let deadline = Clock::now() + self.spec.timeout;
+            let deadline = Clock::now() + self.spec.options.timeout;
             let Self {
                 codec,
                 inbox,
@@ -635,7 +635,7 @@ impl<'a> Agent<'a> {
                 // Name the neighbour that did not deliver.
                 let missing: Vec<Peer> =
                     neighbour_peers.iter().zip(have.iter()).filter(|(_, &h)| !h).map(|(p, _)| *p).collect();
-                let timeout = self.spec.timeout;
+                let timeout = self.spec.options.timeout;
                 return Err(Stop::from_wait(e, &missing, timeout));
             }
         }
@@ -659,12 +659,12 @@ impl<'a> Agent<'a> {
             if Clock::now() >= deadline {
                 return Err(Stop::Peer(PeerFault::Stuck {
                     role: Role::Coordinator,
-                    silent: self.spec.timeout + crate::COORDINATOR_GRACE,
+                    silent: self.spec.options.timeout + crate::COORDINATOR_GRACE,
                 }));
             }
             self.waiter
                 .checkpoint(link, &coordinator)
-                .map_err(|e| Stop::from_wait::<Stop>(e.lift(), &coordinator, self.spec.timeout))?;
+                .map_err(|e| Stop::from_wait::<Stop>(e.lift(), &coordinator, self.spec.options.timeout))?;
             link.wait(deadline.min(Clock::now() + self.waiter.check_interval()))
                 .map_err(|e| PeerFault::Transport(e.to_string()))?;
         }

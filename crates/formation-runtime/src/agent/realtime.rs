@@ -56,7 +56,7 @@ impl Agent<'_> {
     /// This robot's plant and controller at the start (built before the handshake, so that
     /// nothing heavy runs between the coordinator's start and its epoch).
     pub(super) fn prepare_realtime(&self, sc: &Scenario) -> Result<RobotLoop, String> {
-        let kind = self.spec.method.unwrap_or(sc.default_method);
+        let kind = self.spec.options.method.unwrap_or(sc.default_method);
         let start = Start::new(sc, kind).map_err(|e| e.to_string())?;
         Ok(RobotLoop::new(sc, kind, &sc.comm, self.robot, &start))
     }
@@ -231,7 +231,7 @@ impl Agent<'_> {
             if Clock::now() >= deadline {
                 return Err(Stop::Peer(PeerFault::Stuck {
                     role: Role::Coordinator,
-                    silent: self.spec.timeout + crate::COORDINATOR_GRACE,
+                    silent: self.spec.options.timeout + crate::COORDINATOR_GRACE,
                 }));
             }
             link.wait(deadline.min(Clock::now() + Duration::from_millis(20)))

@@ -70,14 +70,14 @@ enum End {
 
 /// Runs the coordinator over `transport`; writes outputs to `out`; returns the exit status.
 pub fn run<T: Transport>(transport: &T, spec: &RunSpec, out: &Path) -> Result<u8> {
-    let sc = match Scenario::load_with(&spec.scenario, &spec.overrides) {
+    let sc = match Scenario::load_with(&spec.options.scenario, &spec.options.overrides) {
         Ok(s) => s,
         Err(e) => {
             error!("{e}");
             return Ok(EXIT_REFUSED);
         }
     };
-    let kind = spec.method.unwrap_or(sc.default_method);
+    let kind = spec.options.method.unwrap_or(sc.default_method);
     let (mut method, mut kin_method) = match (sc.build_split(kind), sc.build_split(kind)) {
         (Ok(a), Ok(b)) => (a, b),
         (Err(e), _) | (_, Err(e)) => {
@@ -266,7 +266,7 @@ impl<'s, 'b> Coordinator<'s, 'b> {
             sc,
             me,
             codec: Codec::new(spec.run.tag(), &spec.secret, formation_link::ids::COORDINATOR_ID, me.instance),
-            waiter: Waiter::new(spec.wait, spec.termination.clone()),
+            waiter: Waiter::new(spec.options.wait, spec.termination.clone()),
             book: Book::new(sc, kin),
             acc: MetricsAccumulator::new(sc.sim.target_tolerance),
             reports: vec![None; n],
@@ -335,7 +335,7 @@ impl<'s, 'b> Coordinator<'s, 'b> {
             info!(robot = h.robot, name = %h.name, pid = h.pid, instance = format!("{:016x}", h.instance), "agent admitted");
         }
         formation_runfiles::dir::ensure(out)?;
-        if self.spec.clock == crate::realtime::ClockMode::Realtime {
+        if self.spec.options.clock == crate::realtime::ClockMode::Realtime {
             return self.run_realtime(link, method, kind, out, &hellos);
         }
         let mut traj = TrajectoryWriter::for_problem(out, &self.sc.names, &self.sc.problem)?;
@@ -386,8 +386,8 @@ impl<'s, 'b> Coordinator<'s, 'b> {
         summary.runtime = Some(RuntimeSummary {
             run_id: self.spec.run.as_str().to_string(),
             processes: self.n() + 1,
-            wait: self.spec.wait.to_string(),
-            timeout_s: self.spec.timeout.as_secs_f64(),
+            wait: self.spec.options.wait.to_string(),
+            timeout_s: self.spec.options.timeout.as_secs_f64(),
             coordinator: CoordinatorReport {
                 stages: self.stage_count,
                 wait_s: self.wait_s,
@@ -451,7 +451,7 @@ impl<'s, 'b> Coordinator<'s, 'b> {
         kind: MethodKind,
     ) -> Result<Vec<Hello>, Result<(), String>> {
         let n = self.n();
-        let timeout = self.spec.timeout.max(Duration::from_secs(30));
+        let timeout = self.spec.options.timeout.max(Duration::from_secs(30));
         let end = Clock::now() + timeout;
         let mut got: Vec<Option<Hello>> = vec![None; n];
         while got.iter().any(Option::is_none) {
@@ -766,7 +766,7 @@ impl<'s, 'b> Coordinator<'s, 'b> {
         let n = self.n();
         let want = StageKey { step, stage, t: at.t };
         let waited = Clock::now();
-        let deadline = waited + self.spec.timeout;
+        let deadline = waited + self.spec.options.timeout;
         let names = &self.sc.names;
         let Self { codec, inbox, seq_up, members, up, waiter, ignored, have, .. } = &mut *self;
         have.iter_mut().for_each(|h| *h = false);
@@ -905,8 +905,11 @@ impl<'s, 'b> Coordinator<'s, 'b> {
             // silent, waits COORDINATOR_GRACE longer so that their reports name the robot.
             // Otherwise (free, and the tail of I and III) only the coordinator can tell.
             let coupled = !method.has_coordinator() && !p.formation.is_empty();
-            let limit =
-                if coupled { self.spec.timeout + crate::COORDINATOR_GRACE } else { self.spec.timeout };
+            let limit = if coupled {
+                self.spec.options.timeout + crate::COORDINATOR_GRACE
+            } else {
+                self.spec.options.timeout
+            };
             let deadline = awaited.iter().map(|&r| self.progress[r] + limit).min().unwrap_or(waited + limit);
             let peers: Vec<Peer> = awaited.iter().map(|&r| self.members[r]).collect();
             if Clock::now() >= deadline {

@@ -6,7 +6,8 @@ pub mod clock;
 pub mod steer;
 
 /// The clock of a run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum ClockMode {
     /// Every process meets at every integration stage (bit-identical to `formation run`).
     Lockstep,

@@ -292,7 +292,7 @@ impl Coordinator<'_, '_> {
             run_id: self.spec.run.as_str().to_string(),
             processes: n + 1,
             wait: "realtime".into(),
-            timeout_s: self.spec.timeout.as_secs_f64(),
+            timeout_s: self.spec.options.timeout.as_secs_f64(),
             coordinator: CoordinatorReport { stages: g.stats.ticks, wait_s: 0.0, wait_max_s: 0.0 },
             agents: g.loops.iter().map(|l| l.as_ref().map(|l| l.report.clone())).collect(),
             handshake: hellos
@@ -476,7 +476,7 @@ impl Coordinator<'_, '_> {
         let end_t = g.end_t;
         self.send_control(link, &Control::End { t: end_t })?;
         // Every living agent's report, within the timeout.
-        let deadline = Clock::now() + self.spec.timeout;
+        let deadline = Clock::now() + self.spec.options.timeout;
         let awaited =
             |g: &Gathered| (0..n).any(|r| g.loops[r].is_none() && g.dead.is_none_or(|d| d.robot != r));
         while awaited(g) && Clock::now() < deadline {
