@@ -81,8 +81,56 @@ pub struct Launched {
 
 struct Proc {
     label: String,
+    /// How it was started (its host's prefix and the executable), for a report that it could not
+    /// be.
+    command: String,
+    /// Its log (its standard error goes there).
+    log: PathBuf,
     child: Child,
     status: Option<ExitStatus>,
+}
+
+impl Proc {
+    fn new(label: String, prefix: &[String], exe: &Path, child: Child, log: PathBuf) -> Self {
+        let mut words: Vec<String> = prefix.to_vec();
+        words.push(exe.display().to_string());
+        Self { label, command: words.join(" "), log, child, status: None }
+    }
+
+    /// How it ended, in words: a status or signal, or (exit 126/127 from the shell, ssh,
+    /// nsenter or the loader) that it could not be started at all, with what its host said.
+    fn how_it_ended(&self, s: &ExitStatus) -> String {
+        match s.code() {
+            Some(c @ (126 | 127)) => {
+                let what = if c == 127 { "was not found" } else { "could not be executed" };
+                let place = self
+                    .command
+                    .split_whitespace()
+                    .find_map(|w| w.strip_prefix("--net=/run/netns/"))
+                    .map_or(String::new(), |ns| format!(" inside network namespace {ns}"));
+                let said = last_line(&self.log).map_or(String::new(), |l| format!(": {l}"));
+                format!("could not be started: `{}` {what}{place} (exit {c}){said}", self.command)
+            }
+            _ => describe(s),
+        }
+    }
+
+    /// Why it never ran, when it could not be started (exit 126 or 127).
+    fn unstarted(&self) -> Option<String> {
+        let s = self.status?;
+        matches!(s.code(), Some(126 | 127)).then(|| self.how_it_ended(&s))
+    }
+}
+
+/// The last non-empty line of a log file, if any (at most its last 64 KiB are read).
+fn last_line(path: &Path) -> Option<String> {
+    use std::io::{Read, Seek, SeekFrom};
+    let mut f = std::fs::File::open(path).ok()?;
+    let len = f.metadata().ok()?.len();
+    f.seek(SeekFrom::Start(len.saturating_sub(64 * 1024))).ok()?;
+    let mut text = String::new();
+    f.take(64 * 1024).read_to_string(&mut text).ok()?;
+    text.lines().rev().map(str::trim).find(|l| !l.is_empty()).map(|l| l.chars().take(300).collect())
 }
 
 fn describe(s: &ExitStatus) -> String {
@@ -168,7 +216,7 @@ fn signal_group(pgid: i32, sig: i32) {
 }
 
 /// The coordinator's plan of a scenario under `kind` (to check resources before starting).
-pub fn coordinator_plan(sc: &Scenario, kind: MethodKind) -> Result<CoordinatorPlan> {
+pub(crate) fn coordinator_plan(sc: &Scenario, kind: MethodKind) -> Result<CoordinatorPlan> {
     let method = sc.build_split(kind)?;
     let nb = sc.problem.formation.neighbours();
     Ok(CoordinatorPlan {
@@ -178,7 +226,8 @@ pub fn coordinator_plan(sc: &Scenario, kind: MethodKind) -> Result<CoordinatorPl
     })
 }
 
-/// Launches a run over `transport` and waits for it.
+/// Launches a run over `transport` and waits for it: checks what the run needs and claims it,
+/// starts the team, supervises it to its end, then makes sure the run folder says what happened.
 pub fn launch<T: Transport>(
     transport: &T,
     opts: &LaunchOptions,
@@ -231,39 +280,16 @@ pub fn launch<T: Transport>(
         transport: transport.name().to_string(),
         transport_options: transport_options.clone(),
     };
-    let mut procs: Vec<Proc> = Vec::new();
-    let mut pgid: i32 = 0;
-    let started = (|| -> Result<()> {
-        let pl = &opts.placement;
-        let remote = !pl.coordinator_prefix.is_empty();
-        let log = out.join("coordinator.log");
-        let s = spec(Role::Coordinator, &pl.coordinator_options, remote);
-        let child = spawn(&pl.coordinator_prefix, &exe, "coordinator", &s, &log, 0)?;
-        pgid = child.id() as i32;
-        procs.push(Proc { label: "coordinator".into(), child, status: None });
-        for k in 0..n {
-            let label = format!("agent {k} ({})", sc.names[k]);
-            let log = out.join(format!("agent-{k}.log"));
-            let prefix = pl.agent_prefixes.get(k).map_or(&[][..], Vec::as_slice);
-            let s = spec(Role::Agent(k as u32), &pl.agent_options, !prefix.is_empty());
-            let child = spawn(prefix, &exe, &label, &s, &log, pgid)?;
-            procs.push(Proc { label, child, status: None });
+    let mut team = match Team::start(&opts.placement, &exe, &sc.names, &out, spec) {
+        Ok(t) => t,
+        Err(e) => {
+            let _ = transport.cleanup(&run);
+            if realtime {
+                let _ = std::fs::remove_file(&secret_file);
+            }
+            return Err(e);
         }
-        Ok(())
-    })();
-    if let Err(e) = started {
-        // Every child already started is in the group: kill the group, reap each one.
-        signal_group(pgid, libc::SIGKILL);
-        for p in &mut procs {
-            let _ = p.child.kill();
-            let _ = p.child.wait();
-        }
-        let _ = transport.cleanup(&run);
-        if realtime {
-            let _ = std::fs::remove_file(&secret_file);
-        }
-        return Err(e);
-    }
+    };
     if !opts.quiet {
         eprintln!(
             "run {run}: coordinator and {n} agents started ({}, {}), logs in {}/",
@@ -272,72 +298,24 @@ pub fn launch<T: Transport>(
             out.display()
         );
     }
-    let mut interrupted = false;
-    let mut grace: Option<(Clock, bool)> = None; // (since, SIGTERM already sent)
-                                                 // The first process that ended, if it failed: the likely cause when the coordinator could
-                                                 // not say (an agent killed before the run started, say).
-    let mut first_failed: Option<usize> = None;
-    loop {
-        let anyone_ended = procs.iter().any(|p| p.status.is_some());
-        for (i, p) in procs.iter_mut().enumerate() {
-            if p.status.is_none() {
-                if let Ok(Some(s)) = p.child.try_wait() {
-                    p.status = Some(s);
-                    if !anyone_ended && !s.success() && first_failed.is_none() {
-                        first_failed = Some(i);
-                    }
-                    if !s.success() && !opts.quiet {
-                        eprintln!("  {} ended: {}", p.label, describe(&s));
-                    }
-                }
-            }
-        }
-        if procs.iter().all(|p| p.status.is_some()) {
-            break;
-        }
-        if termination.requested() && !interrupted {
-            interrupted = true;
-            signal_group(pgid, libc::SIGTERM);
-            grace = Some((Clock::now(), true));
-        }
-        // Once any process has ended, the rest get 3 s to follow (they see it gone and stop on
-        // their own); once the coordinator has ended, the run's outcome is written and 1 s is
-        // enough. Then SIGCONT and SIGTERM (a stopped process handles SIGTERM only once
-        // continued), then SIGKILL 2 s later.
-        let someone_ended = procs.iter().any(|p| p.status.is_some());
-        // In real time a dead robot is the run's business: the coordinator takes it for dead
-        // after 2 × max_age, lets the others come to rest (at most 10 / b) and collects their
-        // reports; the others get that long to follow.
-        let agent_follow = if realtime {
-            Duration::from_secs_f64(
-                sc.comm.dead_after() + formation_sampled::sampled::rest_bound(&sc.comm) + 5.0,
-            )
-        } else {
-            Duration::from_secs(3)
-        };
-        let follow = if procs[0].status.is_some() { Duration::from_secs(1) } else { agent_follow };
-        match grace {
-            None if someone_ended => grace = Some((Clock::now(), false)),
-            Some((since, false)) if since.elapsed() > follow => {
-                signal_group(pgid, libc::SIGCONT);
-                signal_group(pgid, libc::SIGTERM);
-                grace = Some((Clock::now(), true));
-            }
-            Some((since, true)) if since.elapsed() > Duration::from_secs(2) => {
-                signal_group(pgid, libc::SIGKILL)
-            }
-            _ => {}
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    // In real time a dead robot is the run's business: the coordinator takes it for dead after
+    // 2 × max_age, lets the others come to rest (at most 10 / b) and collects their reports; the
+    // others get that long to follow.
+    let agent_follow = if realtime {
+        Duration::from_secs_f64(sc.comm.dead_after() + formation_sampled::sampled::rest_bound(&sc.comm) + 5.0)
+    } else {
+        Duration::from_secs(3)
+    };
+    let (interrupted, first_failed) = team.supervise(termination, agent_follow, opts.quiet);
     // Everyone is reaped; remove what the transport keeps of the run.
     let _ = transport.cleanup(&run);
     if realtime {
         let _ = std::fs::remove_file(&secret_file);
     }
+    let procs = &team.procs;
     let coordinator = procs[0].status;
     let culprit = first_failed.filter(|&i| i > 0).and_then(|i| Some((i - 1, procs[i].status?)));
-    let ended = Ended { coordinator, culprit, interrupted };
+    let ended = Ended { coordinator, culprit, interrupted, unstarted: procs[0].unstarted() };
     let status = settle(&sc, kind, &run, &out, &ended, shared.timeout)?;
     let status = if status == EXIT_OK && procs.iter().any(|p| p.status.is_some_and(|s| !s.success())) {
         EXIT_PEER
@@ -345,6 +323,112 @@ pub fn launch<T: Transport>(
         status
     };
     Ok(Launched { run, out, status })
+}
+
+/// The processes of a run, in one process group led by the coordinator.
+struct Team {
+    procs: Vec<Proc>,
+    pgid: i32,
+}
+
+impl Team {
+    /// Starts the coordinator, then one agent per robot, each with its spec (`spec(role,
+    /// transport options, remote)`). On a failure every child already started is killed and
+    /// reaped.
+    fn start(
+        pl: &Placement,
+        exe: &Path,
+        names: &[String],
+        out: &Path,
+        spec: impl Fn(Role, &serde_json::Value, bool) -> RoleSpec,
+    ) -> Result<Team> {
+        let mut team = Team { procs: Vec::new(), pgid: 0 };
+        let started = (|| -> Result<()> {
+            let remote = !pl.coordinator_prefix.is_empty();
+            let s = spec(Role::Coordinator, &pl.coordinator_options, remote);
+            let log = out.join("coordinator.log");
+            let child = spawn(&pl.coordinator_prefix, exe, "coordinator", &s, &log, 0)?;
+            team.pgid = child.id() as i32;
+            team.procs.push(Proc::new("coordinator".into(), &pl.coordinator_prefix, exe, child, log));
+            for (k, name) in names.iter().enumerate() {
+                let label = format!("agent {k} ({name})");
+                let log = out.join(format!("agent-{k}.log"));
+                let prefix = pl.agent_prefixes.get(k).map_or(&[][..], Vec::as_slice);
+                let s = spec(Role::Agent(k as u32), &pl.agent_options, !prefix.is_empty());
+                let child = spawn(prefix, exe, &label, &s, &log, team.pgid)?;
+                team.procs.push(Proc::new(label, prefix, exe, child, log));
+            }
+            Ok(())
+        })();
+        if let Err(e) = started {
+            // Every child already started is in the group: kill the group, reap each one.
+            signal_group(team.pgid, libc::SIGKILL);
+            for p in &mut team.procs {
+                let _ = p.child.kill();
+                let _ = p.child.wait();
+            }
+            return Err(e);
+        }
+        Ok(team)
+    }
+
+    /// Waits on every child, forwarding SIGINT/SIGTERM, and ends the stragglers once one has
+    /// ended: the rest get `agent_follow` to follow (they see it gone and stop on their own), 1 s
+    /// once the coordinator has ended (the run's outcome is written), then SIGCONT and SIGTERM
+    /// (a stopped process handles SIGTERM only once continued), then SIGKILL 2 s later. Returns
+    /// whether the launcher was interrupted, and the first child that failed before anyone else
+    /// ended (the likely cause when the coordinator could not say: an agent killed before the
+    /// run started, say).
+    fn supervise(
+        &mut self,
+        termination: &Termination,
+        agent_follow: Duration,
+        quiet: bool,
+    ) -> (bool, Option<usize>) {
+        let mut interrupted = false;
+        let mut grace: Option<(Clock, bool)> = None; // (since, SIGTERM already sent)
+        let mut first_failed: Option<usize> = None;
+        loop {
+            let anyone_ended = self.procs.iter().any(|p| p.status.is_some());
+            for (i, p) in self.procs.iter_mut().enumerate() {
+                if p.status.is_some() {
+                    continue;
+                }
+                if let Ok(Some(s)) = p.child.try_wait() {
+                    p.status = Some(s);
+                    if !anyone_ended && !s.success() && first_failed.is_none() {
+                        first_failed = Some(i);
+                    }
+                    if !s.success() && !quiet {
+                        eprintln!("  {} ended: {}", p.label, p.how_it_ended(&s));
+                    }
+                }
+            }
+            if self.procs.iter().all(|p| p.status.is_some()) {
+                return (interrupted, first_failed);
+            }
+            if termination.requested() && !interrupted {
+                interrupted = true;
+                signal_group(self.pgid, libc::SIGTERM);
+                grace = Some((Clock::now(), true));
+            }
+            let someone_ended = self.procs.iter().any(|p| p.status.is_some());
+            let follow = if self.procs[0].status.is_some() { Duration::from_secs(1) } else { agent_follow };
+            match grace {
+                None if someone_ended => grace = Some((Clock::now(), false)),
+                Some((since, false)) if since.elapsed() > follow => {
+                    signal_group(self.pgid, libc::SIGCONT);
+                    signal_group(self.pgid, libc::SIGTERM);
+                    grace = Some((Clock::now(), true));
+                }
+                Some((since, true)) if since.elapsed() > Duration::from_secs(2) => {
+                    signal_group(self.pgid, libc::SIGKILL)
+                }
+                _ => {}
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
 }
 
 /// How the processes of a run ended, as the launcher saw it.
@@ -355,6 +439,8 @@ struct Ended {
     culprit: Option<(usize, ExitStatus)>,
     /// Whether the launcher was asked to stop (SIGINT/SIGTERM).
     interrupted: bool,
+    /// Why the coordinator never ran, when it could not be started.
+    unstarted: Option<String>,
 }
 
 /// After every process is gone: make sure the run folder says what happened, and pick the
@@ -367,7 +453,7 @@ fn settle(
     ended: &Ended,
     timeout: Duration,
 ) -> Result<u8> {
-    let Ended { coordinator, culprit, interrupted } = *ended;
+    let Ended { coordinator, culprit, interrupted, ref unstarted } = *ended;
     let code = coordinator.and_then(|s| s.code()).map(|c| c.clamp(0, 255) as u8);
     let documented = matches!(
         code,
@@ -398,10 +484,13 @@ fn settle(
             describe(&s)
         )
     });
-    let message = format!(
-        "{}the coordinator ended without a summary ({how}); the trajectory keeps {rows} whole rows",
-        first.unwrap_or_default()
-    );
+    let message = match unstarted {
+        Some(why) => format!("the coordinator {why}; the trajectory keeps {rows} whole rows"),
+        None => format!(
+            "{}the coordinator ended without a summary ({how}); the trajectory keeps {rows} whole rows",
+            first.unwrap_or_default()
+        ),
+    };
     let outcome = outcome_of(sc, &path);
     let mut summary = Summary::new(sc, kind, RunForm::MultiProcess, &outcome, Duration::ZERO, &path);
     if interrupted {

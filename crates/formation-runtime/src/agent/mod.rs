@@ -489,7 +489,8 @@ impl<'a> Agent<'a> {
         Ok(())
     }
 
-    /// One stage: publish the uplink, take what the method needs, evaluate the rate.
+    /// One stage: publish the uplink, take what the method needs (the coordinator's downlink, or
+    /// the neighbours' uplinks), evaluate the rate.
     #[allow(clippy::too_many_arguments)]
     fn stage(
         &mut self,
@@ -504,145 +505,151 @@ impl<'a> Agent<'a> {
         let me = self.robot;
         let numerical = |e: MethodError| Stop::Numerical { step, t: at.step_start, cause: e.to_string() };
         let own = self.method.uplink(p, me, at, y).map_err(numerical)?;
-        self.up[me] = own;
-        let msg = UpMsg { step, stage, t: at.t, q: own.q, a: own.a, b: own.b };
-        let seq = self.out_up.take();
-        self.codec.up(seq, &msg, &mut self.frame);
-        link.send_up(&self.frame).map_err(|e| PeerFault::Transport(e.to_string()))?;
-        self.report.sent += 1;
+        self.publish_uplink(link, own, StageKey { step, stage, t: at.t })?;
         let want = StageKey { step, stage, t: at.t };
         let waited = Clock::now();
         let mut down = Downlink::default();
         if self.method.has_coordinator() {
-            let coordinator = [self.coordinator];
-            let deadline = self.coordinator_deadline();
-            let codec = &self.codec;
-            let inbox = &mut self.inbox;
-            let seq_down = &mut self.seq_down;
-            let robot = me as u32;
-            let admitted = self.coordinator.instance;
-            let skipped = &mut self.report.skipped;
-            let seq_ctl = &mut self.seq_ctl;
-            let acked = &mut self.acked;
-            let got = self.waiter.until(link, deadline, &coordinator, |link, fresh| loop {
-                if !link.recv_down(inbox).map_err(|e| PeerFault::Transport(e.to_string()))? {
-                    // The coordinator stops the run (a robot died, say) while its agents wait
-                    // for a downlink that will not come: they leave at once. A control frame
-                    // wakes the agent, so it is read after wake-ups, not at every empty poll
-                    // (nor at the first: control frames are also read between steps). Acks read
-                    // here advance the record window as between steps.
-                    if fresh {
-                        let mut ctl =
-                            ControlIn { codec, inbox, seq: seq_ctl, coordinator: admitted, skipped };
-                        ctl.between_steps(link, acked)?;
-                    }
-                    return Ok(Polled::Pending(Inputs::All));
-                }
-                let fault = |what: String| Stop::Peer(PeerFault::Protocol { role: Role::Coordinator, what });
-                let (h, m) = match codec.open_down(inbox) {
-                    Ok(v) => v,
-                    Err(e) if !e.verified() => {
-                        note_ignored(skipped, &format!("down/{robot}"), inbox, &e);
-                        continue;
-                    }
-                    Err(e) => return Err(fault(format!("a downlink that {e}"))),
-                };
-                if h.sender != formation_link::ids::COORDINATOR_ID || m.robot != robot {
-                    return Err(fault(format!(
-                        "a downlink for robot {} from sender {} on robot {robot}'s channel",
-                        m.robot, h.sender
-                    )));
-                }
-                if admitted.is_some_and(|inst| inst != h.instance) {
-                    warn!(
-                        instance = format!("{:016x}", h.instance),
-                        "ignored a downlink of another coordinator"
-                    );
-                    *skipped += 1;
-                    continue;
-                }
-                accept_seq(seq_down, h.instance, h.seq).map_err(|want| {
-                    fault(format!("downlink {} where {want} was next (lost or replayed)", h.seq))
-                })?;
-                check_stage(StageKey { step: m.step, stage: m.stage, t: want.t }, want, false)
-                    .map_err(|e| fault(format!("a downlink that {e}")))?;
-                return Ok(Polled::Ready(m));
-            });
-            let m = got.map_err(|e| Stop::from_wait(e, &coordinator, self.spec.options.timeout))?;
-            down = Downlink { a: m.a, b: m.b };
-            self.report.received += 1;
+            down = self.await_downlink(link, want)?;
         } else if !self.neighbours.is_empty() {
-            self.have.iter_mut().for_each(|h| *h = false);
-            let deadline = Clock::now() + self.spec.options.timeout;
-            let Self {
-                codec,
-                inbox,
-                seq_up,
-                neighbours,
-                have,
-                up,
-                report,
-                neighbour_peers,
-                waiter,
-                awaited,
-                ..
-            } = &mut *self;
-            let r = waiter.until(link, deadline, awaited, |link, _| {
-                for (i, &j) in neighbours.iter().enumerate() {
-                    // Until this neighbour's uplink is in, or nothing more is waiting from it (a
-                    // frame dropped here may hide the neighbour's own behind it).
-                    while !have[i] {
-                        if !link.recv_up(i, inbox).map_err(|e| PeerFault::Transport(e.to_string()))? {
-                            break;
-                        }
-                        let fault = |what: String| PeerFault::Protocol { role: Role::Agent(j), what };
-                        let (h, m) = match codec.open_up(inbox) {
-                            Ok(v) => v,
-                            Err(e) if !e.verified() => {
-                                note_ignored(&mut report.skipped, &format!("up/{j}"), inbox, &e);
-                                continue;
-                            }
-                            Err(e) => return Err(fault(format!("an uplink that {e}"))),
-                        };
-                        if h.sender != j {
-                            return Err(fault(format!(
-                                "an uplink of sender {} on robot {j}'s channel",
-                                h.sender
-                            )));
-                        }
-                        if neighbour_peers[i].instance.is_some_and(|inst| inst != h.instance) {
-                            warn!(
-                                robot = j,
-                                instance = format!("{:016x}", h.instance),
-                                "ignored an uplink of a process that was not admitted"
-                            );
-                            report.skipped += 1;
-                            continue;
-                        }
-                        accept_seq(&mut seq_up[i], h.instance, h.seq).map_err(|want| {
-                            fault(format!("uplink {} where {want} was next (lost or replayed)", h.seq))
-                        })?;
-                        check_stage(StageKey { step: m.step, stage: m.stage, t: m.t }, want, true)
-                            .map_err(|e| fault(format!("robot {j} {e}")))?;
-                        up[j as usize] = Uplink { q: m.q, a: m.a, b: m.b };
-                        have[i] = true;
-                        report.received += 1;
-                    }
-                }
-                Ok(Polled::first_missing(have))
-            });
-            if let Err(e) = r {
-                // Name the neighbour that did not deliver.
-                let missing: Vec<Peer> =
-                    neighbour_peers.iter().zip(have.iter()).filter(|(_, &h)| !h).map(|(p, _)| *p).collect();
-                let timeout = self.spec.options.timeout;
-                return Err(Stop::from_wait(e, &missing, timeout));
-            }
+            self.await_neighbours(link, want)?;
         }
         let w = waited.elapsed().as_secs_f64();
         self.report.wait_s += w;
         self.report.wait_max_s = self.report.wait_max_s.max(w);
         self.method.local_rate(p, me, at, y, &self.up, &down, k).map_err(numerical)?;
+        Ok(())
+    }
+
+    /// Publishes this robot's uplink of stage `key` on its own channel.
+    fn publish_uplink(&mut self, link: &mut dyn AgentLink, own: Uplink, key: StageKey) -> Result<(), Stop> {
+        self.up[self.robot] = own;
+        let msg = UpMsg { step: key.step, stage: key.stage, t: key.t, q: own.q, a: own.a, b: own.b };
+        let seq = self.out_up.take();
+        self.codec.up(seq, &msg, &mut self.frame);
+        link.send_up(&self.frame).map_err(|e| PeerFault::Transport(e.to_string()))?;
+        self.report.sent += 1;
+        Ok(())
+    }
+
+    /// The coordinator's downlink of this stage (Methods I and III), control frames read while
+    /// waiting (a stop ends the wait at once).
+    fn await_downlink(&mut self, link: &mut dyn AgentLink, want: StageKey) -> Result<Downlink, Stop> {
+        let me = self.robot;
+        let coordinator = [self.coordinator];
+        let deadline = self.coordinator_deadline();
+        let codec = &self.codec;
+        let inbox = &mut self.inbox;
+        let seq_down = &mut self.seq_down;
+        let robot = me as u32;
+        let admitted = self.coordinator.instance;
+        let skipped = &mut self.report.skipped;
+        let seq_ctl = &mut self.seq_ctl;
+        let acked = &mut self.acked;
+        let got = self.waiter.until(link, deadline, &coordinator, |link, fresh| loop {
+            if !link.recv_down(inbox).map_err(|e| PeerFault::Transport(e.to_string()))? {
+                // The coordinator stops the run (a robot died, say) while its agents wait
+                // for a downlink that will not come: they leave at once. A control frame
+                // wakes the agent, so it is read after wake-ups, not at every empty poll
+                // (nor at the first: control frames are also read between steps). Acks read
+                // here advance the record window as between steps.
+                if fresh {
+                    let mut ctl = ControlIn { codec, inbox, seq: seq_ctl, coordinator: admitted, skipped };
+                    ctl.between_steps(link, acked)?;
+                }
+                return Ok(Polled::Pending(Inputs::All));
+            }
+            let fault = |what: String| Stop::Peer(PeerFault::Protocol { role: Role::Coordinator, what });
+            let (h, m) = match codec.open_down(inbox) {
+                Ok(v) => v,
+                Err(e) if !e.verified() => {
+                    note_ignored(skipped, &format!("down/{robot}"), inbox, &e);
+                    continue;
+                }
+                Err(e) => return Err(fault(format!("a downlink that {e}"))),
+            };
+            if h.sender != formation_link::ids::COORDINATOR_ID || m.robot != robot {
+                return Err(fault(format!(
+                    "a downlink for robot {} from sender {} on robot {robot}'s channel",
+                    m.robot, h.sender
+                )));
+            }
+            if admitted.is_some_and(|inst| inst != h.instance) {
+                warn!(instance = format!("{:016x}", h.instance), "ignored a downlink of another coordinator");
+                *skipped += 1;
+                continue;
+            }
+            accept_seq(seq_down, h.instance, h.seq).map_err(|want| {
+                fault(format!("downlink {} where {want} was next (lost or replayed)", h.seq))
+            })?;
+            check_stage(StageKey { step: m.step, stage: m.stage, t: want.t }, want, false)
+                .map_err(|e| fault(format!("a downlink that {e}")))?;
+            return Ok(Polled::Ready(m));
+        });
+        let m = got.map_err(|e| Stop::from_wait(e, &coordinator, self.spec.options.timeout))?;
+        self.report.received += 1;
+        Ok(Downlink { a: m.a, b: m.b })
+    }
+
+    /// The uplinks of this stage from every constraint neighbour (Method II), into `self.up`;
+    /// a neighbour that does not deliver is named.
+    fn await_neighbours(&mut self, link: &mut dyn AgentLink, want: StageKey) -> Result<(), Stop> {
+        self.have.iter_mut().for_each(|h| *h = false);
+        let deadline = Clock::now() + self.spec.options.timeout;
+        let Self {
+            codec, inbox, seq_up, neighbours, have, up, report, neighbour_peers, waiter, awaited, ..
+        } = &mut *self;
+        let r = waiter.until(link, deadline, awaited, |link, _| {
+            for (i, &j) in neighbours.iter().enumerate() {
+                // Until this neighbour's uplink is in, or nothing more is waiting from it (a
+                // frame dropped here may hide the neighbour's own behind it).
+                while !have[i] {
+                    if !link.recv_up(i, inbox).map_err(|e| PeerFault::Transport(e.to_string()))? {
+                        break;
+                    }
+                    let fault = |what: String| PeerFault::Protocol { role: Role::Agent(j), what };
+                    let (h, m) = match codec.open_up(inbox) {
+                        Ok(v) => v,
+                        Err(e) if !e.verified() => {
+                            note_ignored(&mut report.skipped, &format!("up/{j}"), inbox, &e);
+                            continue;
+                        }
+                        Err(e) => return Err(fault(format!("an uplink that {e}"))),
+                    };
+                    if h.sender != j {
+                        return Err(fault(format!(
+                            "an uplink of sender {} on robot {j}'s channel",
+                            h.sender
+                        )));
+                    }
+                    if neighbour_peers[i].instance.is_some_and(|inst| inst != h.instance) {
+                        warn!(
+                            robot = j,
+                            instance = format!("{:016x}", h.instance),
+                            "ignored an uplink of a process that was not admitted"
+                        );
+                        report.skipped += 1;
+                        continue;
+                    }
+                    accept_seq(&mut seq_up[i], h.instance, h.seq).map_err(|want| {
+                        fault(format!("uplink {} where {want} was next (lost or replayed)", h.seq))
+                    })?;
+                    check_stage(StageKey { step: m.step, stage: m.stage, t: m.t }, want, true)
+                        .map_err(|e| fault(format!("robot {j} {e}")))?;
+                    up[j as usize] = Uplink { q: m.q, a: m.a, b: m.b };
+                    have[i] = true;
+                    report.received += 1;
+                }
+            }
+            Ok(Polled::first_missing(have))
+        });
+        if let Err(e) = r {
+            // Name the neighbour that did not deliver.
+            let missing: Vec<Peer> =
+                neighbour_peers.iter().zip(have.iter()).filter(|(_, &h)| !h).map(|(p, _)| *p).collect();
+            let timeout = self.spec.options.timeout;
+            return Err(Stop::from_wait(e, &missing, timeout));
+        }
         Ok(())
     }
 

@@ -2,7 +2,7 @@
 //! absolute-deadline sleeps ([`clock`]), and steering a running real-time run ([`steer`]). The
 //! model the real-time processes run is `formation-sampled`'s.
 
-pub mod clock;
+pub(crate) mod clock;
 pub mod steer;
 
 /// The clock of a run.

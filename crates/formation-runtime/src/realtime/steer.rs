@@ -31,10 +31,10 @@ use formation_link::protocol::wire::{Codec, WireError};
 use formation_link::secret::{RunSecret, SecretError};
 
 /// How often the coordinator looks into the mailbox.
-pub const MAILBOX_EVERY: Duration = Duration::from_millis(50);
+pub(crate) const MAILBOX_EVERY: Duration = Duration::from_millis(50);
 
 /// The mailbox folder of a run folder.
-pub fn mailbox(run_dir: &Path) -> PathBuf {
+pub(crate) fn mailbox(run_dir: &Path) -> PathBuf {
     run_dir.join("requests")
 }
 
@@ -99,7 +99,7 @@ pub enum SteerError {
 /// Moves the target of every term of `p`'s field (and the metrics' target) to the fixed point
 /// `q`. Repulsive terms keep their obstacles; a navigation function is rebuilt about the new
 /// target (its conditions checked again).
-pub fn retarget(p: &mut Problem, q: Vec2) -> Result<(), SteerError> {
+pub(crate) fn retarget(p: &mut Problem, q: Vec2) -> Result<(), SteerError> {
     if !(q.x.is_finite() && q.y.is_finite()) {
         return Err(SteerError::NonFinite { x: q.x, y: q.y });
     }
@@ -131,7 +131,7 @@ pub fn retarget(p: &mut Problem, q: Vec2) -> Result<(), SteerError> {
 }
 
 /// The run id and secret of the real-time run in `run_dir` (its `<run id>.secret`).
-pub fn run_secret(run_dir: &Path) -> Result<(RunId, RunSecret), SteerError> {
+pub(crate) fn run_secret(run_dir: &Path) -> Result<(RunId, RunSecret), SteerError> {
     let not = || SteerError::NotRunning { dir: run_dir.display().to_string() };
     let entries = std::fs::read_dir(run_dir).map_err(|_| not())?;
     for e in entries.flatten() {
@@ -184,7 +184,7 @@ pub fn send(run_dir: &Path, target: [f64; 2], wait: Duration) -> Result<RunId, S
 
 /// The coordinator's side of the mailbox.
 #[derive(Debug)]
-pub struct Mailbox {
+pub(crate) struct Mailbox {
     dir: PathBuf,
     seen: HashSet<u64>,
     /// Frames refused (not opening, not a tool's, replayed).
