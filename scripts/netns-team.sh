@@ -7,6 +7,9 @@
 #
 #   scripts/netns-team.sh [--prefix P] ROBOTS -- COMMAND [ARG ...]
 #
+# A checkout, a binary ($FORMATION) or the paths in FORMATION_NETNS_KEEP (colon-separated) that lie
+# under /tmp are bound back into every namespace's private /tmp at the same paths.
+#
 # COMMAND sees FORMATION_HOSTS (a hosts file for `formation launch --hosts`), FORMATION_TEAM (a
 # file of shell assignments: HUB, COORD_NS, COORD_ADDR, ROBOT_NS_<k>, ROBOT_ADDR_<k>, ENTER_<ns>),
 # and FORMATION_NETNS_PREFIX. Inside a namespace, the robot's own veth is `eth0`; cutting robot k
@@ -19,7 +22,7 @@
 # bridge side) and the folder /run/formation-netns/P; at most 8 characters.
 set -euo pipefail
 
-usage() { sed -n '2,20p' "$0" | sed 's/^# \{0,1\}//'; exit "${1:-0}"; }
+usage() { awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' "$0"; exit "${1:-0}"; }
 prefix="fz$(($$ % 100000))"
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -78,6 +81,10 @@ hosts=$rundir/hosts.toml
 : >"$team"
 echo "HUB=$hub" >>"$team"
 here=$(pwd)
+# What must stay visible inside every namespace although it lives under the host's /tmp.
+keep="$here"
+[ -n "${FORMATION:-}" ] && keep="$keep:$(dirname "$(readlink -f "$FORMATION")")"
+[ -n "${FORMATION_NETNS_KEEP:-}" ] && keep="$keep:$FORMATION_NETNS_KEEP"
 
 # host_ns NS BRIDGE_SIDE_NAME ADDRESS: a namespace with eth0 on the bridge, its own /dev/shm and /tmp.
 host_ns() {
@@ -89,8 +96,24 @@ host_ns() {
   ip -n "$ns" addr add "$addr/16" dev eth0
   ip -n "$ns" link set eth0 up
   touch "$mnt"; made_mnt+=("$mnt")
-  unshare --mount="$mnt" --propagation private \
-    sh -c 'mount -t tmpfs -o mode=1777,size=512m fm-shm /dev/shm && mount -t tmpfs -o mode=1777 fm-tmp /tmp'
+  mkdir -p "$rundir/$1.keep"
+  # The private /tmp hides whatever lives under the host's: the checkout, the binary
+  # ($FORMATION) and the paths in $FORMATION_NETNS_KEEP (colon-separated) are bound back into
+  # the namespace's view at the same paths, so a checkout in /tmp works as one elsewhere.
+  KEEP="$keep" STASH="$rundir/$1.keep" unshare --mount="$mnt" --propagation private sh -c '
+    set -e
+    mount -t tmpfs -o mode=1777,size=512m fm-shm /dev/shm
+    mount --bind /tmp "$STASH"
+    mount -t tmpfs -o mode=1777 fm-tmp /tmp
+    IFS=:
+    for p in $KEEP; do
+      case "$p" in /tmp/?*) ;; *) continue ;; esac
+      rel=${p#/tmp/}
+      [ -e "$STASH/$rel" ] || continue
+      if [ -d "$STASH/$rel" ]; then mkdir -p "$p"; else mkdir -p "$(dirname "$p")"; : >"$p"; fi
+      mount --bind "$STASH/$rel" "$p"
+    done
+    umount "$STASH"'
   echo "ENTER_${ns//-/_}=\"nsenter --net=/run/netns/$ns --mount=$mnt --wd=$here --\"" >>"$team"
 }
 

@@ -156,3 +156,78 @@ fn the_ipc_readme_lists_the_crates_modules() {
     b.sort_unstable();
     assert_eq!(a, b, "formation-ipc/README.md's table against src/lib.rs's modules");
 }
+
+/// The crates of the workspace: (name, the formation-* crates it depends on), from the root
+/// Cargo.toml's members and each member's [dependencies].
+fn workspace_crates() -> Vec<(String, Vec<String>)> {
+    let root = read(&repo().join("Cargo.toml"));
+    let members = root.split("members = [").nth(1).and_then(|s| s.split(']').next()).unwrap_or_default();
+    let mut out = Vec::new();
+    for m in members.split(',').map(|m| m.trim().trim_matches('"')).filter(|m| !m.is_empty()) {
+        let manifest = read(&repo().join(m).join("Cargo.toml"));
+        let name = manifest
+            .lines()
+            .find_map(|l| l.strip_prefix("name = ").map(|v| v.trim_matches('"').to_string()))
+            .unwrap_or_else(|| panic!("{m}/Cargo.toml has no name"));
+        let deps =
+            manifest.split("[dependencies]").nth(1).map(|d| d.split("\n[").next().unwrap_or(d)).unwrap_or("");
+        let formation: Vec<String> = deps
+            .lines()
+            .filter_map(|l| l.split(['.', ' ', '=']).next())
+            .filter(|d| d.starts_with("formation"))
+            .map(str::to_string)
+            .collect();
+        out.push((name, formation));
+    }
+    out
+}
+
+/// ARCHITECTURE.md's crate table, in its order.
+fn architecture_table() -> Vec<String> {
+    let text = read(&repo().join("ARCHITECTURE.md"));
+    let table = text.split("## Crates and what each owns").nth(1).expect("the crate table's section");
+    table
+        .lines()
+        .skip_while(|l| !l.starts_with("| crate"))
+        .skip(2)
+        .take_while(|l| l.starts_with('|'))
+        .filter_map(|l| l.split('`').nth(1).map(str::to_string))
+        .collect()
+}
+
+#[test]
+fn the_crate_table_is_the_workspace_and_dependencies_point_down_it() {
+    let crates = workspace_crates();
+    let table = architecture_table();
+    let mut names: Vec<&String> = crates.iter().map(|(n, _)| n).collect();
+    let mut rows: Vec<&String> = table.iter().collect();
+    names.sort();
+    rows.sort();
+    assert_eq!(rows, names, "ARCHITECTURE.md's crate table against the workspace's members");
+    let row = |n: &str| table.iter().position(|t| t == n).unwrap();
+    for (name, deps) in &crates {
+        for d in deps {
+            assert!(
+                row(d) > row(name),
+                "{name} depends on {d}, which stands above it in ARCHITECTURE.md's table"
+            );
+        }
+    }
+}
+
+#[test]
+fn no_transport_stands_on_the_numerics_or_the_runtime() {
+    let crates = workspace_crates();
+    for t in ["formation-link", "formation-ipc", "formation-zenoh"] {
+        let (_, deps) = crates.iter().find(|(n, _)| n == t).unwrap_or_else(|| panic!("{t} is a member"));
+        for forbidden in [
+            "formation-core",
+            "formation-scenario",
+            "formation-runtime",
+            "formation-runfiles",
+            "formation-sampled",
+        ] {
+            assert!(!deps.iter().any(|d| d == forbidden), "{t} depends on {forbidden}");
+        }
+    }
+}

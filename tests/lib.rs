@@ -351,3 +351,22 @@ pub fn pid_of(run: &str, role: &str) -> i32 {
 pub fn signal(pid: i32, sig: i32) {
     unsafe { libc::kill(pid, sig) };
 }
+
+/// Whether the tests that need root (network and mount namespaces) may run: root, or they fail
+/// saying so. `FORMATION_SKIP_ROOT_TESTS=1` skips them knowingly (and says so); nothing skips
+/// silently.
+pub fn root_or_fail(what: &str) -> bool {
+    #[allow(unsafe_code)] // geteuid has no side effects
+    let root = unsafe { libc::geteuid() } == 0;
+    if root {
+        return true;
+    }
+    if std::env::var_os("FORMATION_SKIP_ROOT_TESTS").is_some_and(|v| v == "1") {
+        eprintln!("SKIPPED (FORMATION_SKIP_ROOT_TESTS=1): {what} needs root");
+        return false;
+    }
+    panic!(
+        "{what} needs root: run the tests as root (.ci/run does, as CI), or set \
+         FORMATION_SKIP_ROOT_TESTS=1 to skip these tests knowingly"
+    );
+}

@@ -5,7 +5,8 @@
 //! a killed coordinator and a host cut off (its veth down) each end the run cleanly within 2 s,
 //! named in summary.json, with the trajectory kept and nothing left running or behind.
 //!
-//! Needs root (CI runs as root); where namespaces cannot be made every test says so and passes.
+//! Needs root (CI runs as root): otherwise every test fails saying so, unless
+//! FORMATION_SKIP_ROOT_TESTS=1 skips them knowingly.
 #![allow(unsafe_code)] // geteuid, and libc::kill of the processes a test faults
 
 use std::collections::HashMap;
@@ -29,23 +30,23 @@ const T_FINAL: &str = "2";
 /// within the bands of tests/realtime.rs (they were measured at 1-9 % missed).
 const MISSED_FOR_BANDS: f64 = 0.1;
 
-/// Whether this machine lets us make network namespaces; says why not when it does not.
+/// Whether this machine lets us make network namespaces: as root, `ip netns` must work (else the
+/// test fails naming what to install); not as root, see [`root_or_fail`].
 fn namespaces() -> bool {
-    let probe = format!("fzprobe{}", std::process::id() % 100_000);
-    let ok = unsafe { libc::geteuid() } == 0
-        && Command::new("ip")
-            .args(["netns", "add", &probe])
-            .stderr(Stdio::null())
-            .status()
-            .is_ok_and(|s| s.success());
-    if ok {
-        let _ = Command::new("ip").args(["netns", "del", &probe]).status();
-    } else {
-        eprintln!(
-            "SKIPPED: network namespaces cannot be made here (needs root and `ip netns`); CI runs as root"
-        );
+    if !formation_tests::root_or_fail("the network-namespace tests") {
+        return false;
     }
-    ok
+    // One probe name per call: the tests of this file probe from parallel threads.
+    static PROBES: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+    let k = PROBES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let probe = format!("fzp{}-{k}", std::process::id() % 100_000);
+    let made = Command::new("ip").args(["netns", "add", &probe]).stderr(Stdio::null()).status();
+    assert!(
+        made.is_ok_and(|s| s.success()),
+        "`ip netns add` fails on this machine: install iproute2 (`apt-get install -y iproute2`, .ci/run does)"
+    );
+    let _ = Command::new("ip").args(["netns", "del", &probe]).status();
+    true
 }
 
 /// A work folder outside /tmp (every namespace has its own /tmp).
@@ -341,4 +342,44 @@ fn the_team_script_isolates_shared_memory_and_removes_everything_after_a_failure
     assert_eq!(st.code(), Some(7), "the command's own status comes back (10-13: isolation broken)\n{err}");
     assert!(namespaces_left(&prefix).is_empty(), "{:?}", namespaces_left(&prefix));
     assert!(!Path::new(&format!("/run/formation-netns/{prefix}")).exists());
+}
+
+/// A checkout (or a binary, or a path named in FORMATION_NETNS_KEEP) under the host's /tmp stays
+/// visible at its path inside every namespace, while the rest of the host's /tmp does not: the
+/// team works wherever the repository was cloned.
+#[test]
+fn paths_under_tmp_the_team_needs_stay_visible_inside_every_namespace() {
+    if !namespaces() {
+        return;
+    }
+    let kept = tempfile::Builder::new().prefix("fm-kept").tempdir_in("/tmp").unwrap();
+    std::fs::write(kept.path().join("marker"), "here").unwrap();
+    let hidden = tempfile::Builder::new().prefix("fm-hidden").tempdir_in("/tmp").unwrap();
+    std::fs::write(hidden.path().join("marker"), "hidden").unwrap();
+    let prefix = format!("fk{}", std::process::id() % 10_000);
+    let p = prefix.replace('-', "_");
+    let (k, h) = (kept.path().display(), hidden.path().display());
+    let check = format!(
+        "set -e; . \"$FORMATION_TEAM\"; for ns in {p}_c {p}_r0; do \
+         eval \"\\$ENTER_$ns cat {k}/marker\" | grep -q here || exit 10; \
+         if eval \"\\$ENTER_$ns test -e {h}/marker\"; then exit 11; fi; done; exit 7"
+    );
+    let child = Command::new("taskset")
+        .args(["-c", "0,1", "bash"])
+        .arg(repo().join("scripts/netns-team.sh"))
+        .args(["--prefix", &prefix, "1", "--", "bash", "-c", &check])
+        .env("FORMATION", formation_bin())
+        .env("FORMATION_NETNS_KEEP", kept.path())
+        .current_dir(repo())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("bash runs scripts/netns-team.sh");
+    let (st, _, err) = finish(child, Duration::from_secs(60));
+    assert_eq!(
+        st.code(),
+        Some(7),
+        "10: a kept path is not visible inside; 11: the host's /tmp leaks in\n{err}"
+    );
+    assert!(namespaces_left(&prefix).is_empty(), "{:?}", namespaces_left(&prefix));
 }

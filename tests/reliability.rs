@@ -375,11 +375,14 @@ fn run_files_are_private_to_their_owner() {
 /// Runs `script` with `sh -c` in a private mount namespace (where it may mount a small tmpfs);
 /// `None` when this machine cannot make one.
 fn in_mount_namespace(script: &str) -> Option<(ExitStatus, String)> {
-    let probe = Command::new("unshare").args(["--mount", "true"]).status();
-    if !probe.is_ok_and(|s| s.success()) {
-        println!("skipped: this machine cannot make a mount namespace (unshare --mount)");
+    if !formation_tests::root_or_fail("the full-/dev/shm test (a mount namespace)") {
         return None;
     }
+    let probe = Command::new("unshare").args(["--mount", "true"]).status();
+    assert!(
+        probe.is_ok_and(|s| s.success()),
+        "`unshare --mount` fails as root: install util-linux (`apt-get install -y util-linux`)"
+    );
     let child = Command::new("unshare")
         .args(["--mount", "--propagation", "private", "sh", "-c", script])
         .stdout(Stdio::piped())
@@ -542,10 +545,10 @@ fn unbounded_inputs_are_refused_naming_the_field_and_the_fix() {
 #[test]
 fn the_launcher_surfaces_a_file_descriptor_refusal() {
     let _serial = serial();
-    if !Command::new("prlimit").arg("--version").output().is_ok_and(|o| o.status.success()) {
-        println!("skipped: no prlimit (util-linux) on this machine");
-        return;
-    }
+    assert!(
+        Command::new("prlimit").arg("--version").output().is_ok_and(|o| o.status.success()),
+        "this test needs prlimit: install util-linux (`apt-get install -y util-linux`)"
+    );
     let work = tempfile::tempdir().unwrap();
     let out = work.path().join("fd");
     let child = Command::new("prlimit")

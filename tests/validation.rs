@@ -286,6 +286,17 @@ fn velocity_term_gains_must_be_positive() {
     );
 }
 
+/// A sweep of the velocity term may start at α_v = 0: the pure position well, accepted.
+#[test]
+fn a_zero_velocity_gain_is_the_position_well_and_accepted() {
+    let text = read("follow-polyline-v.toml");
+    assert!(text.contains("alpha_v = 0.25"));
+    let text = text.replacen("alpha_v = 0.25", "alpha_v = 0.0", 1);
+    let sc = Scenario::from_str(&text, Path::new("zero.toml")).unwrap_or_else(|e| panic!("{e}"));
+    let mut sim = formation_tests::simulate(&sc, formation_core::method::MethodKind::Penalty);
+    assert!(sim.error.take().is_none(), "the run with alpha_v = 0 completes");
+}
+
 #[test]
 fn the_velocity_term_needs_a_gradient_drive_and_robots_with_velocities() {
     rejects_in(

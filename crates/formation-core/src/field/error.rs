@@ -23,6 +23,16 @@ pub enum FieldError {
         /// The offending value.
         value: f64,
     },
+    /// A gain that may be zero (it then turns its term off) is negative: (3.5)'s α_v.
+    #[error("{name} = {value} must be > 0, or 0 for {zero_means}")]
+    NegativeGain {
+        /// Name of the parameter, e.g. `"alpha_v"`.
+        name: &'static str,
+        /// The offending value.
+        value: f64,
+        /// What a zero gain means.
+        zero_means: &'static str,
+    },
     /// The composite attraction (3.4) jumps at d = s unless ξ = k (THESIS_NOTES item 8).
     #[error(
         "composite attraction (3.4) is discontinuous at d = s unless xi == k (xi = {xi}, k = {k}); \
@@ -140,6 +150,20 @@ pub(crate) fn positive(name: &'static str, value: f64) -> Result<(), FieldError>
         Ok(())
     } else {
         Err(FieldError::NonPositive { name, value })
+    }
+}
+
+/// Returns an error unless `value` is finite and ≥ 0 (`zero_means`: what a zero turns off).
+pub(crate) fn non_negative_gain(
+    name: &'static str,
+    value: f64,
+    zero_means: &'static str,
+) -> Result<(), FieldError> {
+    finite(name, value)?;
+    if value >= 0.0 {
+        Ok(())
+    } else {
+        Err(FieldError::NegativeGain { name, value, zero_means })
     }
 }
 

@@ -68,6 +68,9 @@ impl Check {
         let fix = match e {
             FieldError::NonFinite { .. } => "give a finite number".to_string(),
             FieldError::NonPositive { .. } => "give a value > 0".to_string(),
+            FieldError::NegativeGain { name, zero_means, .. } => {
+                format!("give {name} ≥ 0 ({name} = 0 is {zero_means})")
+            }
             FieldError::Discontinuous { .. } => {
                 "set k equal to xi, or set allow_discontinuity = true to accept the jump".to_string()
             }
@@ -283,6 +286,7 @@ mod tests {
         match e {
             FieldError::NonFinite { .. } => "finite",
             FieldError::NonPositive { .. } => "> 0",
+            FieldError::NegativeGain { .. } => "alpha_v = 0 is the pure position well",
             FieldError::Discontinuous { .. } => "allow_discontinuity",
             FieldError::InvalidObstacle { .. } => "radius > 0",
             FieldError::ObstacleOutsideWorkspace { .. } => "(4.10)",
@@ -299,6 +303,7 @@ mod tests {
         let all = [
             FieldError::NonFinite { name: "xi", value: f64::NAN },
             FieldError::NonPositive { name: "xi", value: -1.0 },
+            FieldError::NegativeGain { name: "alpha_v", value: -0.5, zero_means: "the pure position well" },
             FieldError::Discontinuous { xi: 3.0, k: 1.5 },
             FieldError::InvalidObstacle { index: 0, center: [0.0, 0.0], radius: -1.0 },
             FieldError::ObstacleOutsideWorkspace { index: 1, reach: 7.0, workspace_radius: 6.0 },
